@@ -1,0 +1,31 @@
+# Top-level build: the host build (firmware core, tests, posix port, twin) or, with the arm
+# toolchain preset, the Cortex-M images. Use the presets: `cmake --preset host`, see README.
+cmake_minimum_required(VERSION 3.20)
+
+if(CMAKE_CROSSCOMPILING)
+  project(smadrive LANGUAGES C ASM)
+else()
+  project(smadrive LANGUAGES C CXX)
+endif()
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SMA_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
+if(SMA_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+set(SMA_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+set(SMA_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/tests/vectors)
+
+enable_testing()
+add_subdirectory(firmware)
+if(NOT CMAKE_CROSSCOMPILING AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
+  add_subdirectory(sim)
+endif()

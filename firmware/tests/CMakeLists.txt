@@ -1,0 +1,12 @@
+# Host unit tests of the firmware core: one cmocka executable per test_*.c file.
+find_library(CMOCKA_LIB cmocka REQUIRED)
+find_path(CMOCKA_INCLUDE cmocka.h REQUIRED)
+file(GLOB SMA_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+foreach(src ${SMA_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.c)
+  target_include_directories(${name} PRIVATE ${CMOCKA_INCLUDE} ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(${name} PRIVATE sma_core ${CMOCKA_LIB})
+  target_compile_definitions(${name} PRIVATE SMA_VECTORS_DIR="${SMA_VECTORS}" SMA_ROOT_DIR="${SMA_ROOT}")
+  add_test(NAME ${name} COMMAND ${name})
+endforeach()
