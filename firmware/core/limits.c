@@ -77,7 +77,7 @@ sma_limits_verdict sma_limits_check(const sma_limits_state *s, const sma_table *
     sma_err e;
     if (duty_pm[c] == 0u) continue;
     on++;
-    on_mask |= 1ul << c;
+    on_mask |= (uint32_t)1u << c;
     e = check_channel(&s->ch[c], &t->coil_types[t->channel_type[c]], p, duty_pm[c]);
     if (e == SMA_OK) continue;
     v.chan_code[c] = (uint8_t)e;
@@ -86,9 +86,9 @@ sma_limits_verdict sma_limits_check(const sma_limits_state *s, const sma_table *
       v.channel = (int32_t)c;
     }
     if (is_hold(e)) {
-      v.held_mask |= 1ul << c;
+      v.held_mask |= (uint32_t)1u << c;
     } else {
-      v.fault_mask |= 1ul << c;
+      v.fault_mask |= (uint32_t)1u << c;
       if (v.fault_code == SMA_OK) {
         v.fault_code = e;
         v.fault_channel = (int32_t)c;
@@ -158,7 +158,7 @@ sma_limits_verdict sma_limits_step(sma_limits_state *s, const sma_table *t,
   for (c = 0; c < t->channel_count; c++) {
     const int held = (v.held_mask >> c) & 1u;
     driven_pm[c] = (v.fault_mask != 0u || held) ? 0u : proposed_pm[c];
-    if (v.chan_code[c] == (uint8_t)SMA_E_THERMAL) hold |= 1ul << c;
+    if (v.chan_code[c] == (uint8_t)SMA_E_THERMAL) hold |= (uint32_t)1u << c;
   }
   /* On a fault every channel is off this period; thermal holds still start so they persist. */
   advance_masked(s, t, driven_pm, hold);
