@@ -5,7 +5,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 uint8_t *ts_read_file(const char *path, size_t *len) {
   FILE *f = fopen(path, "rb");
@@ -28,9 +27,19 @@ uint8_t *ts_read_file(const char *path, size_t *len) {
   return buf;
 }
 
+/* Only stdio and dirent, so the same helpers run on the target with its stand-in libc. */
 int ts_file_exists(const char *path) {
-  struct stat st;
-  return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+  FILE *f = fopen(path, "rb");
+  if (f == NULL) return 0;
+  fclose(f);
+  return 1;
+}
+
+static int is_dir(const char *path) {
+  DIR *d = opendir(path);
+  if (d == NULL) return 0;
+  closedir(d);
+  return 1;
 }
 
 static int cmp_names(const void *a, const void *b) { return strcmp((const char *)a, b); }
@@ -42,10 +51,9 @@ int ts_list_subdirs(const char *dir, char (*names)[TS_NAME_MAX], int cap) {
   if (d == NULL) return -1;
   while ((e = readdir(d)) != NULL && n < cap) {
     char path[TS_PATH_MAX];
-    struct stat st;
     if (e->d_name[0] == '.' || strlen(e->d_name) >= TS_NAME_MAX) continue;
     snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-    if (stat(path, &st) != 0 || !S_ISDIR(st.st_mode)) continue;
+    if (!is_dir(path)) continue;
     memcpy(names[n], e->d_name, strlen(e->d_name) + 1u);
     n++;
   }
