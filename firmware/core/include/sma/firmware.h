@@ -52,6 +52,7 @@ typedef struct {
 
   /* heartbeat (main loop) */
   uint16_t hb_timeout_ms;
+  uint32_t hb_timeout_ticks;
   uint32_t hb_last;
 
   /* link (main loop) */
@@ -88,8 +89,15 @@ bool sma_fw_output_pending(const sma_fw *fw);
  * in frame[0..len)) and queue the reply. Used by sma_fw_poll; exposed for tests. */
 void sma_cmd_handle(sma_fw *fw, const uint8_t *frame, uint16_t len);
 
-/* Queue a frame for transmission (cmd.c); returns false if the tx buffer is busy. */
-bool sma_fw_send(sma_fw *fw, uint8_t type, uint8_t seq, const uint8_t *payload, uint16_t plen);
+/* Queue the frame whose payload (plen bytes) is at fw->reply + 3 for transmission (the tx
+ * buffer must be empty: sma_fw_poll only handles a frame then). */
+void sma_fw_send(sma_fw *fw, uint8_t type, uint8_t seq, uint16_t plen);
+
+/* Main-loop commands that change what the tick does (critical sections inside). */
+void sma_fw_stop(sma_fw *fw, uint8_t cause);
+void sma_fw_fault(sma_fw *fw, sma_fault_reason reason, int32_t channel);
+/* The active table changed (after an upload): rebind player and guard. */
+void sma_fw_table_changed(sma_fw *fw, bool new_table);
 
 /* Window the board advertises: frames the host may have unacknowledged (firmware.c). */
 uint8_t sma_fw_window(void);

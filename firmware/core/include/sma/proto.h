@@ -104,9 +104,12 @@ typedef struct {
 void sma_rx_init(sma_rx *rx);
 sma_rx_result sma_rx_feed(sma_rx *rx, uint8_t byte);
 
-/* Build the wire form of a frame (header + payload + CRC, COBS, delimiter) into out. */
-size_t sma_frame_build(uint8_t type, uint8_t seq, uint8_t aux, const uint8_t *payload, size_t plen,
-                       uint8_t *out, size_t cap);
+/*
+ * Wire form of a frame into out (COBS, delimiter); returns its length, 0 if cap is too small.
+ * frame[0] = type, frame[1] = seq, frame[2] = aux and frame[3..3+plen) the payload are filled
+ * by the caller; the CRC is written at frame[3+plen] (the buffer needs 4 more bytes).
+ */
+size_t sma_frame_build(uint8_t *frame, size_t plen, uint8_t *out, size_t cap);
 
 /*
  * Sequence filter. Commands carry seq 0..255; the board applies them in order (go-back-N):

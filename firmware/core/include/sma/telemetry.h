@@ -7,13 +7,12 @@
 
 /* Event kinds (wire values, docs/spec/protocol.md section 7). */
 typedef enum {
-  SMA_EV_EDGE = 1,        /* channel, a = level (0/1) */
-  SMA_EV_HOLD = 2,        /* channel, a = sma_err hold code, b = 1 start / 0 end */
-  SMA_EV_FAULT = 3,       /* channel (0xFF none), a = fault reason */
-  SMA_EV_LOST = 4,        /* tick field = number of events dropped (ring full) */
-  SMA_EV_RUN = 5,         /* channel = pattern, a = 1 started / 0 ended, b = end cause */
-  SMA_EV_FAULT_CLEAR = 6, /* a = the reason that was cleared */
-  SMA_EV_BOOT = 7         /* a = reset reason, b = active slot (0xFF none) */
+  SMA_EV_EDGE = 1,       /* channel, a = level (0/1) */
+  SMA_EV_HOLD = 2,       /* channel, a = sma_err hold code, b = 1 start / 0 end */
+  SMA_EV_FAULT = 3,      /* channel (0xFF none), a = fault reason */
+  SMA_EV_LOST = 4,       /* tick field = number of events dropped (ring full) */
+  SMA_EV_RUN = 5,        /* channel = pattern, a = 1 started / 0 ended, b = end cause */
+  SMA_EV_FAULT_CLEAR = 6 /* a = the reason that was cleared */
 } sma_event_kind;
 
 /* Run end causes (SMA_EV_RUN b). */
@@ -32,14 +31,14 @@ typedef struct {
 
 /* Enable bits (TELEMETRY command). */
 #define SMA_TLM_EDGES 0x01u
-#define SMA_TLM_EVENTS 0x02u /* hold, fault, run, clear, boot, lost */
+#define SMA_TLM_EVENTS 0x02u /* hold, fault, run, clear, lost */
 
 /*
  * Single producer (tick context), single consumer (main loop): head is written only by the
  * producer, tail only by the consumer, so no critical section is needed on a single core.
- * When the ring is full the event is dropped and counted; its sequence number is consumed
- * anyway, and a LOST event carrying the count is queued as soon as there is room, so the host
- * sees both a gap and the number lost.
+ * When the ring is full the event is dropped and counted, and a LOST event carrying the count
+ * is queued before the next event that fits. Sequence numbers are dense over queued events, so
+ * a gap in them means a TELEMETRY frame was lost on the wire, a LOST event a loss in the board.
  */
 typedef struct {
   sma_event ring[SMA_TLM_RING];
