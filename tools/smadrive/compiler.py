@@ -1,0 +1,290 @@
+"""Pattern source model to table v1: SI quantities to the table's integers, then the run check."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from smadrive.limits import Breach, run_check
+from smadrive.source import PatternSpec, Source, SourceError, StepSpec, keypath
+from smadrive.table import CoilType, ErrorCode, Pattern, Table, TableError, encode
+from smadrive.units import format_seconds
+
+__all__ = ["CompileResult", "compile_source", "derive_coil_type", "round_half_up"]
+
+
+def round_half_up(x: float) -> int:
+    """floor(x + 0.5): the rounding the compiler uses everywhere (documented, C-reproducible)."""
+    return math.floor(x + 0.5)
+
+
+@dataclass
+class CompileResult:
+    table: Table
+    data: bytes
+    source: Source
+    step_keys: list[str]  # source key of every table step
+    pattern_names: list[str]
+
+
+class _Ticks:
+    def __init__(self, src: Source):
+        self.src = src
+        self.tick = src.robot.tick
+
+    def __call__(self, seconds: float, key: str, what: str = "duration") -> int:
+        t = seconds / self.tick
+        n = round_half_up(t)
+        if abs(t - n) > 1e-6 * max(1.0, abs(t)):
+            raise self.src.error(
+                key,
+                f"{what} {format_seconds(seconds)} is not a whole number of ticks "
+                f"({format_seconds(self.tick)})",
+            )
+        return n
+
+
+def _per_mille(src: Source, frac: float, key: str, what: str) -> int:
+    x = frac * 1000
+    n = round_half_up(x)
+    if abs(x - n) > 1e-6:
+        raise src.error(key, f"{what} {frac * 100:g} % is not a whole number of per mille")
+    return n
+
+
+def derive_coil_type(src: Source, name: str) -> CoilType:
+    """The integers of spec 2.2 for coil type ``name`` (see docs/pattern-source.md)."""
+    spec = src.coil_types[name]
+    ticks = _Ticks(src)
+
+    def k(field: str) -> str:
+        return keypath("coil_types", name, field)
+
+    T = src.robot.pwm_period
+    max_on = ticks(spec.max_on, k("max_on"), "max_on")
+    if not 1 <= max_on <= 0xFFFFFFFF:
+        raise src.error(k("max_on"), "must be at least one tick and fit 32 bits of ticks")
+    cool_base = ticks(spec.cooldown, k("cooldown"), "cooldown")
+    if cool_base > 0xFFFFFFFF:
+        raise src.error(k("cooldown"), "is too long for 32 bits of ticks")
+    cool_pm = _per_mille(src, spec.cooldown_ratio, k("cooldown_ratio"), "cooldown_ratio")
+    if cool_pm > 65535:
+        raise src.error(k("cooldown_ratio"), "must be at most 65.535 (times the on-time)")
+    burst = ticks(spec.budget_burst, k("budget_burst"), "budget_burst")
+    if not 1 <= burst <= 4_000_000:
+        raise src.error(
+            k("budget_burst"),
+            f"{format_seconds(spec.budget_burst)} is {burst} ticks, allowed 1..4000000 ticks",
+        )
+    q16 = round_half_up(65536 * (1 - math.exp(-T / spec.tau)))
+    if not 1 <= q16 <= 65535:
+        raise src.error(
+            k("tau"),
+            f"tau {format_seconds(spec.tau)} gives heat_cool_q16 = {q16} for a PWM period of "
+            f"{format_seconds(T)}; it must be 1..65535",
+        )
+    rise_full_mk = spec.power * spec.r_thermal * 1000
+    gain = round_half_up(rise_full_mk * q16 / 65536)
+    if gain > 1_000_000_000:
+        raise src.error(k("power"), "power x r_thermal is too large")
+    limit = round_half_up(spec.max_rise * 1000)
+    resume = round_half_up(spec.resume_rise * 1000)
+    if not 1 <= limit <= 1_000_000_000:
+        raise src.error(k("max_rise"), "must be 1 mK .. 1 000 000 K")
+    if resume >= limit:
+        raise src.error(k("resume_rise"), "must be below max_rise")
+    return CoilType(
+        name=name,
+        max_duty_pm=_per_mille(src, spec.max_duty, k("max_duty"), "max_duty"),
+        cooldown_pm=cool_pm,
+        max_on_ticks=max_on,
+        cooldown_base_ticks=cool_base,
+        budget_burst_ticks=burst,
+        budget_sustain_pm=_per_mille(src, spec.budget_sustain, k("budget_sustain"),
+                                     "budget_sustain"),
+        heat_cool_q16=q16,
+        heat_gain_mk=gain,
+        heat_limit_mk=limit,
+        heat_resume_mk=resume,
+    )
+
+
+def compile_source(
+    src: Source,
+    patterns: list[str] | None = None,
+    step_override: float | None = None,
+    run_check_patterns: bool = True,
+) -> CompileResult:
+    """Compile ``src`` to a validated table; raises SourceError naming the source key.
+
+    ``patterns`` selects patterns by name (default: all, in file order); ``step_override``
+    (seconds) replaces the step interval of generated (shift) patterns.
+    """
+    robot = src.robot
+    tick_us_f = robot.tick * 1e6
+    tick_us = round_half_up(tick_us_f)
+    if abs(tick_us_f - tick_us) > 1e-6 or not 1 <= tick_us <= 10000:
+        raise src.error("robot.tick", "must be a whole number of microseconds, 1 us .. 10 ms")
+    ticks = _Ticks(src)
+    pwm = ticks(robot.pwm_period, "robot.pwm_period", "pwm_period")
+    if not 1 <= pwm <= 65535:
+        raise src.error("robot.pwm_period", f"is {pwm} ticks, allowed 1..65535 ticks")
+
+    type_names = list(src.coil_types)
+    coil_types = [derive_coil_type(src, n) for n in type_names]
+    channels = []
+    for ch in range(robot.channels):
+        coil = src.coil_on_channel(ch)
+        channels.append((coil.name, type_names.index(coil.type)))
+
+    if patterns:
+        for n in patterns:
+            if n not in src.patterns:
+                raise SourceError(src.path, "patterns", f'no pattern "{n}" (defined: '
+                                  f'{", ".join(src.patterns)})')
+        chosen = [src.patterns[n] for n in src.patterns if n in patterns]
+    else:
+        chosen = list(src.patterns.values())
+    if len(chosen) > 16:
+        raise src.error("patterns", f"{len(chosen)} patterns, a table holds at most 16")
+
+    steps: list[tuple[int, list[int]]] = []
+    step_keys: list[str] = []
+    recs: list[Pattern] = []
+    for pat in chosen:
+        expanded = pat.expand(robot, step_override)
+        first = len(steps)
+        for i, st in enumerate(expanded):
+            key = st.key if pat.shift is None else f"{pat.shift.key} (generated step {i})"
+            steps.append(_step(src, st, key, pwm, coil_types, channels, pat, i))
+            step_keys.append(key)
+        recs.append(Pattern(pat.name, first, len(expanded), pat.repeat, 0))
+        if len(steps) > 256:
+            raise src.error(pat.key, f"the table would have {len(steps)} steps, at most 256")
+
+    table = Table(
+        tick_us=tick_us,
+        pwm_period_ticks=pwm,
+        max_channels_on=robot.max_channels_on,
+        coil_types=coil_types,
+        channels=channels,
+        patterns=recs,
+        steps=steps,
+    )
+    data = encode(table)
+    from smadrive.table import decode
+
+    try:
+        table = decode(data)
+    except TableError as e:  # the checks above should make this unreachable
+        raise SourceError(src.path, "", f"internal: compiled table is invalid: {e}") from None
+    if run_check_patterns:
+        for p, pat in enumerate(chosen):
+            try:
+                breach = run_check(table, p)
+            except TableError as e:
+                assert e.code == ErrorCode.E_NOT_STEADY
+                raise src.error(
+                    pat.key,
+                    "the run check found no steady state within 2^22 PWM periods; shorten "
+                    "the pattern or its repeat count",
+                ) from None
+            if breach is not None:
+                raise _breach_error(src, table, pat, breach, step_keys[recs[p].first_step +
+                                                                      breach.step])
+    return CompileResult(table, data, src, step_keys, [p.name for p in chosen])
+
+
+def _step(src, st: StepSpec, key, pwm, coil_types, channels, pat: PatternSpec, index: int):
+    ticks = _Ticks(src)
+    dkey = keypath(*_split(key), "duration") if pat.shift is None else \
+        keypath(*_split(pat.shift.key), "step")
+    duration = ticks(st.duration, dkey)
+    if duration == 0 or duration % pwm:
+        raise src.error(
+            dkey,
+            f"step duration {format_seconds(st.duration)} is not a whole, non-zero number of "
+            f"PWM periods ({format_seconds(src.robot.pwm_period)})",
+        )
+    if duration > 0xFFFFFFFF:
+        raise src.error(dkey, "step is too long for 32 bits of ticks")
+    duties = [0] * len(channels)
+    for coil, frac in st.on.items():
+        ch = src.coils[coil].channel
+        ct = coil_types[channels[ch][1]]
+        dk = keypath(*_split(key), "duty") if pat.shift is None else \
+            keypath(*_split(pat.shift.key), "duty")
+        d = _per_mille(src, frac, dk, "duty")
+        if d > ct.max_duty_pm:
+            raise src.error(
+                dk,
+                f"duty {d / 10:g} % for coil {coil} is above its type {ct.name}'s max_duty "
+                f"{ct.max_duty_pm / 10:g} %",
+            )
+        if pwm * d // 1000 < 1:
+            raise src.error(dk, f"duty {d / 10:g} % is less than one tick of the PWM period")
+        duties[ch] = d
+    on = sum(1 for d in duties if d)
+    if on > src.robot.max_channels_on:
+        k = key if pat.shift is None else pat.shift.key
+        raise src.error(
+            k,
+            f"{on} coils on ({', '.join(st.on)}), robot.max_channels_on is "
+            f"{src.robot.max_channels_on}",
+        )
+    return duration, duties
+
+
+def _split(key: str):
+    from smadrive.source import _split_keypath
+
+    return _split_keypath(key.split(" (generated")[0])
+
+
+def _breach_error(src: Source, table: Table, pat: PatternSpec, b: Breach, key: str):
+    tick = src.robot.tick
+    coil = table.channels[b.channel][0]
+    ct = table.channel_type(b.channel)
+    P = table.pwm_period_ticks
+    st = b.state
+    s = lambda ticks: format_seconds(ticks * tick)  # noqa: E731
+    if b.code == ErrorCode.E_COOLDOWN:
+        what = (
+            f"coil {coil} is switched on again only {s(st.off_run)} after its last on-run, "
+            f"which needs {s(st.need_cool)} of cooldown (cooldown + cooldown_ratio x on-time)"
+        )
+    elif b.code == ErrorCode.E_ON_TIME:
+        what = (
+            f"coil {coil} would exceed its maximum on-time ({s(ct.max_on_ticks)}): it would be "
+            f"on for {s(st.on_run + P)} without a break"
+        )
+    elif b.code == ErrorCode.E_BUDGET:
+        what = (
+            f"coil {coil} would exceed its duty budget (budget_burst {s(ct.budget_burst_ticks)},"
+            f" budget_sustain {ct.budget_sustain_pm / 10:g} %): it is on too much of the time"
+        )
+    elif b.code == ErrorCode.E_THERMAL:
+        hi = P * b.duty // 1000
+        nxt = st.heat - ((st.heat * ct.heat_cool_q16) >> 16) + ct.heat_gain_mk * hi // P
+        what = (
+            f"coil {coil} would exceed its thermal limit: estimated rise {nxt / 1000:.1f} K "
+            f"above max_rise {ct.heat_limit_mk / 1000:g} K"
+        )
+    else:
+        what = f"run check {b.code.name} on coil {coil}"
+    t = b.period * P * tick
+    rep_len = sum(d for d, _ in table.pattern_steps(b.pattern)) // P
+    if pat.repeat == 0:
+        when = "in the first repetition" if b.run == 0 else f"in repetition {b.run + 1}"
+    elif b.run == 0:
+        when = "in the first run" + (f", repetition {b.repetition + 1}" if pat.repeat > 1 else "")
+    else:
+        when = (
+            f"in back-to-back run {b.run + 1} (the pattern may be started again as soon as "
+            f"it ends)"
+        )
+    if b.wrap and b.period % rep_len == 0:
+        when += ", in the wrap from the last step to the first"
+    elif b.wrap:
+        when += ", in the first step after the wrap from the last step"
+    return src.error(key, f"{what} at t={t:g} s {when} [{b.code.name}]")
