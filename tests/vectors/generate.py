@@ -615,7 +615,8 @@ def build() -> dict[Path, bytes]:
         files[d / "table.bin"] = res.data
         files[d / "expected.txt"] = canonical_text(table).encode()
         files[d / "about.txt"] = (about + "\n").encode()
-    for name, bad in invalid_binaries().items():
+    binaries = invalid_binaries()
+    for name, bad in binaries.items():
         try:
             validate(bad.data)
         except TableError as e:
@@ -632,6 +633,9 @@ def build() -> dict[Path, bytes]:
         files[d / "error.txt"] = (got + "\n").encode()
         files[d / "about.txt"] = (bad.about + "\n").encode()
     for name, (about, text, expect) in invalid_sources().items():
+        name = "source_" + name
+        if name in binaries:
+            raise SystemExit(f"invalid/{name}: both a binary and a source case")
         try:
             compile_source(parse_source(text, "source.toml"))
         except SourceError as e:
