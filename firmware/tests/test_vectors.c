@@ -18,7 +18,7 @@
 /* One vector directory's file `name`, read whole (NULL if absent). */
 static uint8_t *read_case_file(const char *kind, const char *name, const char *file, size_t *len) {
   char path[TS_PATH_MAX];
-  snprintf(path, sizeof path, "%s/%s/%s/%s", SMA_VECTORS_DIR, kind, name, file);
+  snprintf(path, sizeof path, "%s/%.16s/%.127s/%.32s", SMA_VECTORS_DIR, kind, name, file);
   return ts_read_file(path, len);
 }
 
@@ -142,13 +142,13 @@ static void test_vector_set_has_at_least_12_valid_and_12_invalid_binary_cases(vo
   n = list_cases("valid", names);
   for (i = 0; i < n; i++) {
     char path[TS_PATH_MAX];
-    snprintf(path, sizeof path, "%s/valid/%s/table.bin", SMA_VECTORS_DIR, names[i]);
+    snprintf(path, sizeof path, "%s/valid/%.127s/table.bin", SMA_VECTORS_DIR, names[i]);
     valid += ts_file_exists(path);
   }
   n = list_cases("invalid", names);
   for (i = 0; i < n; i++) {
     char path[TS_PATH_MAX];
-    snprintf(path, sizeof path, "%s/invalid/%s/table.bin", SMA_VECTORS_DIR, names[i]);
+    snprintf(path, sizeof path, "%s/invalid/%.127s/table.bin", SMA_VECTORS_DIR, names[i]);
     invalid += ts_file_exists(path);
   }
   if (valid < MIN_BINARY_CASES || invalid < MIN_BINARY_CASES) {
