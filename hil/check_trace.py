@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import smaproto  # noqa: E402
+import smaproto
 
 
 def main() -> int:

@@ -233,11 +233,14 @@ class Link:
                 if f.type == ERROR:
                     sent = acked  # go back to the first unacknowledged frame
                     continue
-                if acked < len(commands) and f.seq == seqs[acked]:
-                    if f.type == (commands[acked][0] | REPLY):
-                        replies[acked] = f
-                        acked += 1
-                        deadline = time.monotonic() + timeout
+                if (
+                    acked < len(commands)
+                    and f.seq == seqs[acked]
+                    and f.type == (commands[acked][0] | REPLY)
+                ):
+                    replies[acked] = f
+                    acked += 1
+                    deadline = time.monotonic() + timeout
             if time.monotonic() > deadline:
                 tries += 1
                 if tries > self.retries:

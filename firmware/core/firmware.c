@@ -297,7 +297,7 @@ void sma_fw_poll(sma_fw *fw) {
     if (hal_uart_read(&b, 1) == 0u) break;
     r = sma_rx_feed(&fw->rx, b);
     if (r == SMA_RX_FRAME) {
-      sma_cmd_handle(fw, fw->rx.buf, fw->rx.len);
+      sma_cmd_handle(fw, fw->rx.buf, fw->rx.frame_len);
     } else if (r == SMA_RX_ERROR) {
       send_error_frame(fw, fw->rx.error, fw->seq.expected, fw->seq.expected);
     } else {

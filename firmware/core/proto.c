@@ -50,12 +50,17 @@ int sma_cobs_decode(uint8_t *buf, size_t len) {
 
 void sma_rx_init(sma_rx *rx) {
   rx->len = 0;
+  rx->frame_len = 0;
   rx->overflow = 0;
   rx->error = 0;
 }
 
 sma_rx_result sma_rx_feed(sma_rx *rx, uint8_t byte) {
   int n;
+  if (rx->frame_len != 0u) { /* the previous frame has been consumed: start a new one */
+    rx->frame_len = 0;
+    rx->len = 0;
+  }
   if (byte != 0u) {
     if (rx->len < sizeof rx->buf) {
       rx->buf[rx->len++] = byte;
@@ -83,7 +88,7 @@ sma_rx_result sma_rx_feed(sma_rx *rx, uint8_t byte) {
       return SMA_RX_ERROR;
     }
   }
-  rx->len = (uint16_t)(n - 4);
+  rx->frame_len = (uint16_t)(n - 4);
   return SMA_RX_FRAME;
 }
 

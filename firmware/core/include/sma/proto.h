@@ -90,13 +90,14 @@ int sma_cobs_decode(uint8_t *buf, size_t len);
 /* Frame receiver: accumulates wire bytes between delimiters. */
 typedef enum {
   SMA_RX_NONE = 0,  /* need more bytes */
-  SMA_RX_FRAME = 1, /* a valid frame is in rx->buf[0..len) (type, seq, aux, payload, no CRC) */
+  SMA_RX_FRAME = 1, /* a valid frame is in rx->buf[0..frame_len) (type, seq, aux, payload) */
   SMA_RX_ERROR = 2  /* a delimiter ended a bad frame: rx->error is the status code */
 } sma_rx_result;
 
 typedef struct {
   uint8_t buf[SMA_WIRE_MAX_IN];
-  uint16_t len;
+  uint16_t len;       /* wire bytes collected */
+  uint16_t frame_len; /* after SMA_RX_FRAME: decoded length without CRC (valid until next feed) */
   uint8_t overflow;
   uint8_t error;
 } sma_rx;
