@@ -12,6 +12,7 @@ enum {
   SYS_READ = 0x06,
   SYS_SEEK = 0x0A,
   SYS_FLEN = 0x0C,
+  SYS_GET_CMDLINE = 0x15,
   SYS_EXIT = 0x18,
   SYS_EXIT_EXTENDED = 0x20,
 };
@@ -68,6 +69,16 @@ int sh_seek(int fd, uint32_t pos) {
 int sh_flen(int fd) {
   const uint32_t block[1] = {(uint32_t)fd};
   return sh_call(SYS_FLEN, block);
+}
+
+int sh_get_cmdline(char *buf, size_t cap) {
+  uint32_t block[2] = {(uint32_t)(uintptr_t)buf, (uint32_t)cap};
+  if (cap == 0u) return -1;
+  buf[0] = '\0';
+  if (sh_call(SYS_GET_CMDLINE, block) != 0) return -1;
+  if (block[1] < cap) buf[block[1]] = '\0';
+  buf[cap - 1u] = '\0';
+  return (int)block[1];
 }
 
 void sh_write_u32(uint32_t v) {

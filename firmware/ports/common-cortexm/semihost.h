@@ -25,6 +25,10 @@ int sh_read(int fd, void *buf, size_t len);
 int sh_seek(int fd, uint32_t pos);
 int sh_flen(int fd);
 
+/* The command line QEMU passes (-semihosting-config arg=...), NUL-terminated in buf; returns
+   its length or -1. */
+int sh_get_cmdline(char *buf, size_t cap);
+
 /* Small formatted output helpers for the console (no printf on the target). */
 void sh_write_u32(uint32_t v);
 void sh_write_hex32(uint32_t v);

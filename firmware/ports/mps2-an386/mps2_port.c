@@ -1,0 +1,235 @@
+/* mps2-an386 port: vector table, 100 us tick from CMSDK timer 0, tick-driven PWM on GPIO,
+   watchdog, reset reason, and the boot sequence of hal_system.h. */
+#include <stdbool.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "cm_startup.h"
+#include "cortexm.h"
+#include "hal_clock.h"
+#include "hal_flash.h"
+#include "hal_pwm.h"
+#include "hal_system.h"
+#include "hal_uart.h"
+#include "mps2_port.h"
+#include "mps2_regs.h"
+#include "semihost.h"
+#include "sma/board.h"
+#include "sma/firmware.h"
+
+#define MPS2_UART_BAUD 115200u
+#define MPS2_IRQ_COUNT 32u
+
+/* ---------------------------------------------------------------- vectors */
+
+/* Every IRQ defaults to the fault path; the three the port uses are then named (GNU range
+   initialiser followed by overrides, which is what -Woverride-init would flag). */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Woverride-init"
+__attribute__((section(".isr_vector.irq"), used))
+const cm_vector mps2_irq_vectors[MPS2_IRQ_COUNT] = {
+    [0 ... MPS2_IRQ_COUNT - 1u] = cm_default_handler,
+    [MPS2_UART0_RX_IRQ] = UART0RX_Handler,
+    [MPS2_UART0_TX_IRQ] = UART0TX_Handler,
+    [MPS2_TIMER0_IRQ] = TIMER0_Handler,
+};
+#pragma GCC diagnostic pop
+
+/* ---------------------------------------------------------------- reset reason */
+
+/* Survives a system reset (QEMU restores the image, not RAM): why we reset ourselves. */
+#define RESET_MAGIC 0x5AFE0000u
+static volatile uint32_t reset_note __attribute__((section(".noinit")));
+static hal_reset_reason_t reset_reason;
+
+static void note_reset(hal_reset_reason_t r) { reset_note = RESET_MAGIC | (uint32_t)r; }
+
+hal_reset_reason_t hal_reset_reason(void) { return reset_reason; }
+
+/* ---------------------------------------------------------------- PWM outputs */
+
+static volatile uint32_t pwm_levels;
+static uint32_t pwm_off_at[SMA_MAX_CHANNELS]; /* tick at which a high channel falls */
+static uint32_t pwm_mask;                     /* channels configured by hal_pwm_init */
+static bool pwm_renewed;                      /* hal_pwm_period() ran in this tick */
+
+static void pins_write(uint32_t levels) {
+  GPIO_DATAOUT(MPS2_GPIO0) = levels & 0xFFFFu;
+  GPIO_DATAOUT(MPS2_GPIO1) = (levels >> 16) & 0x3Fu;
+}
+
+void cm_port_pins_off_at_reset(void) {
+  GPIO_DATAOUT(MPS2_GPIO0) = 0u;
+  GPIO_DATAOUT(MPS2_GPIO1) = 0u;
+  GPIO_ALTFUNCCLR(MPS2_GPIO0) = 0xFFFFu;
+  GPIO_ALTFUNCCLR(MPS2_GPIO1) = 0x003Fu;
+  GPIO_OUTENSET(MPS2_GPIO0) = 0xFFFFu;
+  GPIO_OUTENSET(MPS2_GPIO1) = 0x003Fu;
+}
+
+void hal_pwm_init(uint8_t channel_count) {
+  if (channel_count > SMA_MAX_CHANNELS) channel_count = SMA_MAX_CHANNELS;
+  pwm_mask = channel_count >= 32u ? 0xFFFFFFFFu : (1u << channel_count) - 1u;
+  pwm_levels = 0u;
+  cm_port_pins_off_at_reset();
+}
+
+static volatile uint32_t tick_now;
+
+void hal_pwm_period(const uint16_t *hi_ticks, uint8_t channel_count, uint16_t period_ticks) {
+  uint32_t levels = 0u;
+  const uint32_t now = tick_now;
+  if (channel_count > SMA_MAX_CHANNELS) channel_count = SMA_MAX_CHANNELS;
+  for (uint8_t c = 0; c < channel_count; c++) {
+    uint32_t hi = hi_ticks[c];
+    if (hi == 0u) continue;
+    levels |= 1u << c;
+    /* hi >= P: high for the whole period, low at the next boundary unless renewed. */
+    pwm_off_at[c] = now + (hi < period_ticks ? hi : period_ticks);
+  }
+  levels &= pwm_mask;
+  pwm_renewed = true;
+  pwm_levels = levels;
+  pins_write(levels);
+}
+
+void hal_pwm_all_off(void) {
+  pwm_levels = 0u;
+  pins_write(0u);
+}
+
+uint32_t hal_pwm_levels(void) { return pwm_levels; }
+
+/* Falling edges due in this tick, unless the core began a new period in it. */
+static void pwm_after_tick(uint32_t now) {
+  uint32_t levels = pwm_levels;
+  if (pwm_renewed || levels == 0u) return;
+  for (uint32_t m = levels; m != 0u; m &= m - 1u) {
+    uint32_t c = (uint32_t)__builtin_ctz(m);
+    if (pwm_off_at[c] == now) levels &= ~(1u << c);
+  }
+  if (levels != pwm_levels) {
+    pwm_levels = levels;
+    pins_write(levels);
+  }
+}
+
+/* ---------------------------------------------------------------- tick */
+
+static sma_fw fw;
+static volatile bool core_ticking;
+
+uint32_t hal_ticks(void) { return tick_now; }
+
+void TIMER0_Handler(void) {
+  TIMER_INT(MPS2_TIMER0) = 1u;
+  const uint32_t n = tick_now + 1u;
+  tick_now = n;
+  pwm_renewed = false;
+  if (core_ticking) sma_fw_tick(&fw, n);
+  pwm_after_tick(n);
+}
+
+static void tick_init(uint16_t tick_us) {
+  const uint32_t cycles = (MPS2_SYSCLK_HZ / 1000000u) * tick_us;
+  TIMER_CTRL(MPS2_TIMER0) = 0u;
+  TIMER_RELOAD(MPS2_TIMER0) = cycles - 1u;
+  TIMER_VALUE(MPS2_TIMER0) = cycles - 1u;
+  TIMER_INT(MPS2_TIMER0) = 1u;
+  cm_nvic_priority(MPS2_TIMER0_IRQ, 0x80u);
+  cm_nvic_clear_pending(MPS2_TIMER0_IRQ);
+  TIMER_CTRL(MPS2_TIMER0) = TIMER_CTRL_EN | TIMER_CTRL_IRQEN;
+  cm_nvic_enable(MPS2_TIMER0_IRQ);
+}
+
+/* ---------------------------------------------------------------- watchdog, reset */
+
+static uint32_t wdt_load;
+
+void hal_wdt_start(uint32_t timeout_ms) {
+  wdt_load = timeout_ms * (MPS2_SYSCLK_HZ / 1000u);
+  WDOG_LOCK = WDOG_UNLOCK_KEY;
+  WDOG_LOAD = wdt_load;
+  WDOG_CTRL = WDOG_CTRL_INTEN | WDOG_CTRL_RESEN;
+  WDOG_LOCK = 0u;
+}
+
+void hal_wdt_kick(void) {
+  WDOG_LOCK = WDOG_UNLOCK_KEY;
+  WDOG_INTCLR = 1u;
+  WDOG_LOCK = 0u;
+}
+
+/* First watchdog expiry: the main loop hung. Coils off and reset at once (the watchdog's own
+   reset would follow only after a second period). */
+void NMI_Handler(void) {
+  cm_port_pins_off_at_reset();
+  note_reset(HAL_RESET_WATCHDOG);
+  cm_system_reset();
+}
+
+void hal_system_reset(void) {
+  hal_pwm_all_off();
+  note_reset(HAL_RESET_SOFTWARE);
+  cm_system_reset();
+}
+
+uint32_t hal_critical_enter(void) { return cm_irq_save(); }
+
+void hal_critical_exit(uint32_t state) { cm_irq_restore(state); }
+
+/* A fault: coils are off already; the reset that follows reports as a watchdog-class reset so
+   that the core latches a fault rather than booting as if nothing happened. */
+void cm_port_fatal(uint32_t exception) {
+  (void)exception;
+  note_reset(HAL_RESET_WATCHDOG);
+}
+
+/* ---------------------------------------------------------------- boot */
+
+/* Options from QEMU's semihosting command line: board=NAME flash=PATH. */
+static char cmdline[256];
+static const char *opt_board = "smadrive-22";
+static const char *opt_flash = "smadrive-mps2-flash.bin";
+
+static void parse_cmdline(void) {
+  if (sh_get_cmdline(cmdline, sizeof cmdline) < 0) return;
+  char *p = cmdline;
+  while (*p) {
+    while (*p == ' ') *p++ = '\0';
+    char *word = p;
+    while (*p && *p != ' ') p++;
+    if (*p) *p++ = '\0';
+    if (strncmp(word, "board=", 6) == 0) opt_board = word + 6;
+    if (strncmp(word, "flash=", 6) == 0) opt_flash = word + 6;
+  }
+}
+
+int main(void) {
+  /* 1. coils off (already done first thing in Reset_Handler; again for the record). */
+  hal_pwm_all_off();
+  const uint32_t note = reset_note;
+  reset_note = 0u;
+  reset_reason =
+      (note & 0xFFFF0000u) == RESET_MAGIC ? (hal_reset_reason_t)(note & 0xFFu) : HAL_RESET_POWER_ON;
+
+  parse_cmdline();
+  const sma_board *board = sma_board_by_name(opt_board);
+  if (board == NULL) board = sma_board_by_channels(22u);
+
+  /* 2. tick timer (not yet calling the core), UART, flash. */
+  tick_init(board->tick_us);
+  mps2_uart_init(MPS2_UART_BAUD);
+  (void)mps2_flash_init(opt_flash);
+
+  /* 3. outputs and watchdog. */
+  hal_pwm_init(board->channel_count);
+  hal_wdt_start(SMA_WDT_TIMEOUT_MS);
+
+  /* 4. the core, then its tick. */
+  sma_fw_init(&fw, board, (uint8_t)reset_reason);
+  core_ticking = true;
+
+  /* 5. main loop (busy: under -icount an idle WFI would race virtual time ahead). */
+  for (;;) sma_fw_poll(&fw);
+}

@@ -1,0 +1,16 @@
+/* Internals shared by the mps2-an386 port's files. */
+#ifndef SMA_MPS2_PORT_H
+#define SMA_MPS2_PORT_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+void mps2_uart_init(uint32_t baud);
+void UART0RX_Handler(void);
+void UART0TX_Handler(void);
+void TIMER0_Handler(void);
+
+/* Open (or create, erased) the host file behind the flash slots; false: RAM only. */
+bool mps2_flash_init(const char *path);
+
+#endif
