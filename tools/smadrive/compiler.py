@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from smadrive.limits import Breach, run_check
+from smadrive.limits import Breach, describe_breach, run_check
 from smadrive.source import PatternSpec, Source, SourceError, StepSpec, keypath
 from smadrive.table import CoilType, ErrorCode, Pattern, Table, TableError, encode
 from smadrive.units import format_seconds
@@ -100,8 +100,9 @@ def derive_coil_type(src: Source, name: str) -> CoilType:
         max_on_ticks=max_on,
         cooldown_base_ticks=cool_base,
         budget_burst_ticks=burst,
-        budget_sustain_pm=_per_mille(src, spec.budget_sustain, k("budget_sustain"),
-                                     "budget_sustain"),
+        budget_sustain_pm=_per_mille(
+            src, spec.budget_sustain, k("budget_sustain"), "budget_sustain"
+        ),
         heat_cool_q16=q16,
         heat_gain_mk=gain,
         heat_limit_mk=limit,
@@ -140,8 +141,9 @@ def compile_source(
     if patterns:
         for n in patterns:
             if n not in src.patterns:
-                raise SourceError(src.path, "patterns", f'no pattern "{n}" (defined: '
-                                  f'{", ".join(src.patterns)})')
+                raise SourceError(
+                    src.path, "patterns", f'no pattern "{n}" (defined: {", ".join(src.patterns)})'
+                )
         chosen = [src.patterns[n] for n in src.patterns if n in patterns]
     else:
         chosen = list(src.patterns.values())
@@ -190,15 +192,19 @@ def compile_source(
                     "the pattern or its repeat count",
                 ) from None
             if breach is not None:
-                raise _breach_error(src, table, pat, breach, step_keys[recs[p].first_step +
-                                                                      breach.step])
+                raise _breach_error(
+                    src, table, pat, breach, step_keys[recs[p].first_step + breach.step]
+                )
     return CompileResult(table, data, src, step_keys, [p.name for p in chosen])
 
 
 def _step(src, st: StepSpec, key, pwm, coil_types, channels, pat: PatternSpec, index: int):
     ticks = _Ticks(src)
-    dkey = keypath(*_split(key), "duration") if pat.shift is None else \
-        keypath(*_split(pat.shift.key), "step")
+    dkey = (
+        keypath(*_split(key), "duration")
+        if pat.shift is None
+        else keypath(*_split(pat.shift.key), "step")
+    )
     duration = ticks(st.duration, dkey)
     if duration == 0 or duration % pwm:
         raise src.error(
@@ -212,8 +218,11 @@ def _step(src, st: StepSpec, key, pwm, coil_types, channels, pat: PatternSpec, i
     for coil, frac in st.on.items():
         ch = src.coils[coil].channel
         ct = coil_types[channels[ch][1]]
-        dk = keypath(*_split(key), "duty") if pat.shift is None else \
-            keypath(*_split(pat.shift.key), "duty")
+        dk = (
+            keypath(*_split(key), "duty")
+            if pat.shift is None
+            else keypath(*_split(pat.shift.key), "duty")
+        )
         d = _per_mille(src, frac, dk, "duty")
         if d > ct.max_duty_pm:
             raise src.error(
@@ -242,49 +251,4 @@ def _split(key: str):
 
 
 def _breach_error(src: Source, table: Table, pat: PatternSpec, b: Breach, key: str):
-    tick = src.robot.tick
-    coil = table.channels[b.channel][0]
-    ct = table.channel_type(b.channel)
-    P = table.pwm_period_ticks
-    st = b.state
-    s = lambda ticks: format_seconds(ticks * tick)  # noqa: E731
-    if b.code == ErrorCode.E_COOLDOWN:
-        what = (
-            f"coil {coil} is switched on again only {s(st.off_run)} after its last on-run, "
-            f"which needs {s(st.need_cool)} of cooldown (cooldown + cooldown_ratio x on-time)"
-        )
-    elif b.code == ErrorCode.E_ON_TIME:
-        what = (
-            f"coil {coil} would exceed its maximum on-time ({s(ct.max_on_ticks)}): it would be "
-            f"on for {s(st.on_run + P)} without a break"
-        )
-    elif b.code == ErrorCode.E_BUDGET:
-        what = (
-            f"coil {coil} would exceed its duty budget (budget_burst {s(ct.budget_burst_ticks)},"
-            f" budget_sustain {ct.budget_sustain_pm / 10:g} %): it is on too much of the time"
-        )
-    elif b.code == ErrorCode.E_THERMAL:
-        hi = P * b.duty // 1000
-        nxt = st.heat - ((st.heat * ct.heat_cool_q16) >> 16) + ct.heat_gain_mk * hi // P
-        what = (
-            f"coil {coil} would exceed its thermal limit: estimated rise {nxt / 1000:.1f} K "
-            f"above max_rise {ct.heat_limit_mk / 1000:g} K"
-        )
-    else:
-        what = f"run check {b.code.name} on coil {coil}"
-    t = b.period * P * tick
-    rep_len = sum(d for d, _ in table.pattern_steps(b.pattern)) // P
-    if pat.repeat == 0:
-        when = "in the first repetition" if b.run == 0 else f"in repetition {b.run + 1}"
-    elif b.run == 0:
-        when = "in the first run" + (f", repetition {b.repetition + 1}" if pat.repeat > 1 else "")
-    else:
-        when = (
-            f"in back-to-back run {b.run + 1} (the pattern may be started again as soon as "
-            f"it ends)"
-        )
-    if b.wrap and b.period % rep_len == 0:
-        when += ", in the wrap from the last step to the first"
-    elif b.wrap:
-        when += ", in the first step after the wrap from the last step"
-    return src.error(key, f"{what} at t={t:g} s {when} [{b.code.name}]")
+    return src.error(key, describe_breach(table, b))

@@ -22,6 +22,7 @@ __all__ = [
     "run_check",
     "run_check_reference",
     "run_check_table",
+    "describe_breach",
 ]
 
 COOL = 0xFFFFFFFF
@@ -140,14 +141,15 @@ class Breach:
     state: ChannelState  # the channel's state before the breaching period
     duty: int
 
-    def error(self) -> TableError:
+    def error(self, table: Table | None = None) -> TableError:
+        """The spec's error for this breach; with ``table``, a human description as detail."""
         return TableError(
             self.code,
             pattern=self.pattern,
             step=self.step,
             channel=self.channel,
             period=self.period,
-            detail=f"run {self.run}, repetition {self.repetition}",
+            detail=describe_breach(table, self) if table is not None else "",
         )
 
 
@@ -378,7 +380,7 @@ def run_check(table: Table, p: int, max_periods: int = CHECK_MAX_PERIODS) -> Bre
             period=period,
             run=period // block_len,
             repetition=within // rep_len if pat.repeat else 0,
-            wrap=(s == 0 and period > 0 and period % rep_len == 0),
+            wrap=(s == 0 and period >= rep_len),
             state=st,
             duty=d,
         )
@@ -394,4 +396,59 @@ def run_check_table(table: Table) -> None:
     for p in range(len(table.patterns)):
         breach = run_check(table, p)
         if breach is not None:
-            raise breach.error()
+            raise breach.error(table)
+
+
+def describe_breach(table: Table, b: Breach) -> str:
+    """A sentence a human understands: which coil, which limit, the numbers, when and where."""
+    from smadrive.units import format_seconds
+
+    tick = table.tick_us * 1e-6
+    P = table.pwm_period_ticks
+    coil = table.channels[b.channel][0]
+    ct = table.channel_type(b.channel)
+    st = b.state
+    pat = table.patterns[b.pattern]
+
+    def s(ticks: int) -> str:
+        return format_seconds(ticks * tick)
+
+    if b.code == ErrorCode.E_COOLDOWN:
+        what = (
+            f"coil {coil} is switched on again only {s(st.off_run)} after its last on-run, "
+            f"which needs {s(st.need_cool)} of cooldown (cooldown + cooldown_ratio x on-time)"
+        )
+    elif b.code == ErrorCode.E_ON_TIME:
+        what = (
+            f"coil {coil} would exceed its maximum on-time ({s(ct.max_on_ticks)}): it would be "
+            f"on for {s(min(st.on_run + P, SAT))} without a break"
+        )
+    elif b.code == ErrorCode.E_BUDGET:
+        what = (
+            f"coil {coil} would exceed its duty budget (budget_burst {s(ct.budget_burst_ticks)},"
+            f" budget_sustain {ct.budget_sustain_pm / 10:g} %): it is on too much of the time"
+        )
+    elif b.code == ErrorCode.E_THERMAL:
+        hi = duty_hi(P, b.duty)
+        nxt = _next_heat(st.heat, ct, P, hi)
+        what = (
+            f"coil {coil} would exceed its thermal limit: estimated rise {nxt / 1000:.3f} K "
+            f"above max_rise {ct.heat_limit_mk / 1000:g} K"
+        )
+    else:
+        what = f"{b.code.name} on coil {coil}"
+    t = b.period * P * tick
+    rep_len = sum(d for d, _ in table.pattern_steps(b.pattern)) // P
+    if pat.repeat == 0:
+        when = "in the first repetition" if b.run == 0 else f"in repetition {b.run + 1}"
+    elif b.run == 0:
+        when = "in the first run" + (f", repetition {b.repetition + 1}" if pat.repeat > 1 else "")
+    else:
+        when = (
+            f"in back-to-back run {b.run + 1} (the pattern may be started again as soon as it ends)"
+        )
+    if b.wrap and b.period % rep_len == 0:
+        when += ", in the wrap from the last step to the first"
+    elif b.wrap:
+        when += ", in the first step after the wrap from the last step"
+    return f"{what} at t={t:g} s {when} [{b.code.name}]"

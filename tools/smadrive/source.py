@@ -358,8 +358,10 @@ class _Parser:
         for k in t:
             if k not in required and k not in optional:
                 allowed = ", ".join(required + optional)
-                raise self.err(keypath(*_split_keypath(key), k) if key else k,
-                               f"unknown key {k!r} (allowed here: {allowed})")
+                raise self.err(
+                    keypath(*_split_keypath(key), k) if key else k,
+                    f"unknown key {k!r} (allowed here: {allowed})",
+                )
         for k in required:
             if k not in t:
                 raise self.err(key, f"missing key {k!r}")
@@ -407,8 +409,9 @@ class _Parser:
         return Source(self.path, self.text, robot, coil_types, coils, patterns)
 
     def robot(self, t: dict) -> Robot:
-        self.keys(t, "robot", ("name", "channels", "tick", "pwm_period", "max_channels_on"),
-                  ("ring",))
+        self.keys(
+            t, "robot", ("name", "channels", "tick", "pwm_period", "max_channels_on"), ("ring",)
+        )
         name = self.string(t["name"], "robot.name")
         channels = self.integer(t["channels"], "robot.channels", 1, 22)
         tick = self.quantity(t["tick"], "robot.tick", "time")
@@ -459,18 +462,21 @@ class _Parser:
                             raise self.err(kk, f"{x} must be a non-negative number")
                         vals[k] = float(x)
                     else:
-                        raise self.err(kk, f"must be a number (a multiple of the on-time) or "
-                                           f'a percentage such as "100 %", got {_kind(x)}')
+                        raise self.err(
+                            kk,
+                            f"must be a number (a multiple of the on-time) or "
+                            f'a percentage such as "100 %", got {_kind(x)}',
+                        )
                 else:
                     vals[k] = self.quantity(v[k], kk, dim)
             if vals["resume_rise"] >= vals["max_rise"]:
-                raise self.err(keypath("coil_types", name, "resume_rise"),
-                               "must be below max_rise")
+                raise self.err(keypath("coil_types", name, "resume_rise"), "must be below max_rise")
             if not 0 < vals["max_duty"] <= 1:
                 raise self.err(keypath("coil_types", name, "max_duty"), "must be in (0, 100 %]")
             if not 0 < vals["budget_sustain"] <= 1:
-                raise self.err(keypath("coil_types", name, "budget_sustain"),
-                               "must be in (0, 100 %]")
+                raise self.err(
+                    keypath("coil_types", name, "budget_sustain"), "must be in (0, 100 %]"
+                )
             if vals["tau"] <= 0:
                 raise self.err(keypath("coil_types", name, "tau"), "must be positive")
             out[name] = CoilTypeSpec(name, **vals)
@@ -486,21 +492,29 @@ class _Parser:
             self.name(name, key, "coil", COIL_NAME_MAX)
             v = self.table(v, key)
             self.keys(v, key, ("channel", "type"), ("description",))
-            ch = self.integer(v["channel"], keypath("coils", name, "channel"), 0,
-                              robot.channels - 1)
+            ch = self.integer(
+                v["channel"], keypath("coils", name, "channel"), 0, robot.channels - 1
+            )
             if ch in by_channel:
-                raise self.err(keypath("coils", name, "channel"),
-                               f'channel {ch} is already used by coil "{by_channel[ch]}"')
+                raise self.err(
+                    keypath("coils", name, "channel"),
+                    f'channel {ch} is already used by coil "{by_channel[ch]}"',
+                )
             typ = self.string(v["type"], keypath("coils", name, "type"))
             if typ not in types:
-                raise self.err(keypath("coils", name, "type"),
-                               f'unknown coil type "{typ}" (defined: {", ".join(types)})')
+                raise self.err(
+                    keypath("coils", name, "type"),
+                    f'unknown coil type "{typ}" (defined: {", ".join(types)})',
+                )
             by_channel[ch] = name
             out[name] = Coil(name, ch, typ)
         for ch in range(robot.channels):
             if ch not in by_channel:
-                raise self.err("coils", f"channel {ch} has no coil (robot.channels = "
-                                        f"{robot.channels}: every channel needs one)")
+                raise self.err(
+                    "coils",
+                    f"channel {ch} has no coil (robot.channels = "
+                    f"{robot.channels}: every channel needs one)",
+                )
         return out
 
     def coil_ref(self, value: object, key: str, coils: dict[str, Coil]) -> str:
@@ -526,15 +540,22 @@ class _Parser:
         if rep == "forever":
             repeat = 0
         else:
-            repeat = self.integer(rep, keypath("patterns", name, "repeat"), 1, 65535) \
-                if not isinstance(rep, str) else None
+            repeat = (
+                self.integer(rep, keypath("patterns", name, "repeat"), 1, 65535)
+                if not isinstance(rep, str)
+                else None
+            )
             if repeat is None:
-                raise self.err(keypath("patterns", name, "repeat"),
-                               f'must be a count 1..65535 or "forever", got {rep!r}')
+                raise self.err(
+                    keypath("patterns", name, "repeat"),
+                    f'must be a count 1..65535 or "forever", got {rep!r}',
+                )
         end = v.get("end", "off")
         if end != "off":
-            raise self.err(keypath("patterns", name, "end"),
-                           f'{end!r}: the only end action in table v1 is "off"')
+            raise self.err(
+                keypath("patterns", name, "end"),
+                f'{end!r}: the only end action in table v1 is "off"',
+            )
         desc = self.string(v.get("description", ""), keypath("patterns", name, "description"))
         steps = shift = None
         if "steps" in v:
@@ -542,8 +563,10 @@ class _Parser:
             skey = keypath("patterns", name, "steps")
             if not isinstance(arr, list) or not arr:
                 raise self.err(skey, "must be a non-empty list of steps")
-            steps = [self.step(s, keypath("patterns", name, "steps", i), coils)
-                     for i, s in enumerate(arr)]
+            steps = [
+                self.step(s, keypath("patterns", name, "steps", i), coils)
+                for i, s in enumerate(arr)
+            ]
         else:
             shift = self.shift(v["shift"], keypath("patterns", name, "shift"), robot, coils)
         return PatternSpec(name, repeat, end, steps, shift, key, desc)
@@ -553,8 +576,10 @@ class _Parser:
         self.keys(v, key, ("on", "duration"), ("duty",))
         on_list = v["on"]
         if not isinstance(on_list, list):
-            raise self.err(keypath(*_split_keypath(key), "on"),
-                           "must be a list of coil names ([] for a rest step)")
+            raise self.err(
+                keypath(*_split_keypath(key), "on"),
+                "must be a list of coil names ([] for a rest step)",
+            )
         names: list[str] = []
         for i, c in enumerate(on_list):
             k = keypath(*_split_keypath(key), "on", i)
@@ -562,24 +587,23 @@ class _Parser:
             if n in names:
                 raise self.err(k, f'coil "{n}" is listed twice')
             names.append(n)
-        duration = self.quantity(v["duration"], keypath(*_split_keypath(key), "duration"),
-                                 "time")
+        duration = self.quantity(v["duration"], keypath(*_split_keypath(key), "duration"), "time")
         if duration <= 0:
-            raise self.err(keypath(*_split_keypath(key), "duration"),
-                           "a step must last longer than 0 s")
+            raise self.err(
+                keypath(*_split_keypath(key), "duration"), "a step must last longer than 0 s"
+            )
         dkey = keypath(*_split_keypath(key), "duty")
         duty = v.get("duty", "100 %")
         on: dict[str, float] = {}
         if isinstance(duty, dict):
-            for c, d in duty.items():
+            for c in duty:
                 k = keypath(*_split_keypath(dkey), c)
                 if c not in coils:
                     raise self.err(k, f'coil "{c}" is not on this robot')
                 if c not in names:
                     raise self.err(k, f'coil "{c}" has a duty but is not in "on"')
             for n in names:
-                on[n] = self.duty(duty[n], keypath(*_split_keypath(dkey), n)) if n in duty \
-                    else 1.0
+                on[n] = self.duty(duty[n], keypath(*_split_keypath(dkey), n)) if n in duty else 1.0
         else:
             d = self.duty(duty, dkey)
             on = {n: d for n in names}
@@ -605,8 +629,9 @@ class _Parser:
             names.append(n)
         step = self.quantity(v["step"], keypath(*_split_keypath(key), "step"), "time")
         if step <= 0:
-            raise self.err(keypath(*_split_keypath(key), "step"),
-                           "a step must last longer than 0 s")
+            raise self.err(
+                keypath(*_split_keypath(key), "step"), "a step must last longer than 0 s"
+            )
         duty = self.duty(v.get("duty", "100 %"), keypath(*_split_keypath(key), "duty"))
         count = None
         if "count" in v:

@@ -146,8 +146,8 @@ class TableError(Exception):
         )
 
     def message(self) -> str:
-        text = f"{self.line()}: {_DESCRIPTIONS.get(self.code, self.code.name)}"
-        return f"{text} ({self.detail})" if self.detail else text
+        text = f"{self.line()}: "
+        return text + (self.detail or _DESCRIPTIONS.get(self.code, self.code.name))
 
 
 @dataclass
@@ -418,11 +418,16 @@ def decode(data: bytes) -> Table:
         if reserved != 0:
             raise TableError(ErrorCode.E_RESERVED, offset=o + 11, channel=c)
         channels.append((_name(data[o : o + CHANNEL_NAME_LEN]), type_index))
-    dup = _first_duplicate([data[base + CHANNEL_SIZE * c : base + CHANNEL_SIZE * c + 10]
-                            for c in range(nch)])
+    dup = _first_duplicate(
+        [data[base + CHANNEL_SIZE * c : base + CHANNEL_SIZE * c + 10] for c in range(nch)]
+    )
     if dup >= 0:
-        raise TableError(ErrorCode.E_NAME, offset=base + CHANNEL_SIZE * dup, channel=dup,
-                         detail="duplicate channel name")
+        raise TableError(
+            ErrorCode.E_NAME,
+            offset=base + CHANNEL_SIZE * dup,
+            channel=dup,
+            detail="duplicate channel name",
+        )
 
     base += CHANNEL_SIZE * nch
     patterns: list[Pattern] = []
@@ -438,11 +443,16 @@ def decode(data: bytes) -> Table:
         if reserved != 0:
             raise TableError(ErrorCode.E_RESERVED, offset=o + 23, pattern=p)
         patterns.append(Pattern(_name(data[o : o + 16]), first, count, repeat, end_action))
-    dup = _first_duplicate([data[base + PATTERN_SIZE * p : base + PATTERN_SIZE * p + 16]
-                            for p in range(npat)])
+    dup = _first_duplicate(
+        [data[base + PATTERN_SIZE * p : base + PATTERN_SIZE * p + 16] for p in range(npat)]
+    )
     if dup >= 0:
-        raise TableError(ErrorCode.E_NAME, offset=base + PATTERN_SIZE * dup, pattern=dup,
-                         detail="duplicate pattern name")
+        raise TableError(
+            ErrorCode.E_NAME,
+            offset=base + PATTERN_SIZE * dup,
+            pattern=dup,
+            detail="duplicate pattern name",
+        )
 
     base += PATTERN_SIZE * npat
     step_size = 4 + 2 * nch
@@ -464,8 +474,9 @@ def decode(data: bytes) -> Table:
                     )
                 on += 1
         if on > max_on:
-            raise TableError(ErrorCode.E_CHANNELS_ON, offset=o, step=s,
-                             detail=f"{on} on, max {max_on}")
+            raise TableError(
+                ErrorCode.E_CHANNELS_ON, offset=o, step=s, detail=f"{on} on, max {max_on}"
+            )
         steps.append((duration, duties))
 
     return Table(

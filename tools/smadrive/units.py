@@ -72,15 +72,19 @@ def parse_quantity(value: object, dimension: str) -> float:
     if not m:
         if re.match(r"^\s*[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*$", value):
             raise UnitError(f"{value!r} has no unit: write it with a unit, e.g. {example}")
-        raise UnitError(f"{value!r} is not a quantity: expected a number and a unit, e.g. {example}")
+        raise UnitError(
+            f"{value!r} is not a quantity: expected a number and a unit, e.g. {example}"
+        )
     number, unit = m.group(1), m.group(2)
     if unit not in _UNITS:
         known = ", ".join(u for u, (d, _) in _UNITS.items() if d == dimension)
         raise UnitError(f"{value!r}: unknown unit {unit!r} (for this key use {known})")
     dim, factor = _UNITS[unit]
     if dim != dimension:
-        raise UnitError(f"{value!r} is a {dim.replace('_', ' ')}, expected a "
-                        f"{dimension.replace('_', ' ')} such as {example}")
+        raise UnitError(
+            f"{value!r} is a {dim.replace('_', ' ')}, expected a "
+            f"{dimension.replace('_', ' ')} such as {example}"
+        )
     x = float(number)
     if not math.isfinite(x):
         raise UnitError(f"{value!r} is not a finite number")
