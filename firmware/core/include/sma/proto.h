@@ -17,8 +17,8 @@
 #define SMA_PAYLOAD_MAX_OUT 420u                /* board -> host (identify) */
 #define SMA_FRAME_MAX_IN (SMA_FRAME_MIN + SMA_PAYLOAD_MAX_IN)
 #define SMA_FRAME_MAX_OUT (SMA_FRAME_MIN + SMA_PAYLOAD_MAX_OUT)
-/* COBS adds one byte per 254 and a 0x00 delimiter. */
-#define SMA_COBS_MAX(n) ((n) + ((n) + 253u) / 254u + 1u)
+/* COBS adds a code byte per started block of 254 (at least one) and a 0x00 delimiter. */
+#define SMA_COBS_MAX(n) ((n) + (n) / 254u + 2u)
 #define SMA_WIRE_MAX_IN SMA_COBS_MAX(SMA_FRAME_MAX_IN)
 #define SMA_WIRE_MAX_OUT SMA_COBS_MAX(SMA_FRAME_MAX_OUT)
 #define SMA_WINDOW_MAX 8u
