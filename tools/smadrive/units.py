@@ -46,7 +46,7 @@ _EXAMPLES = {
     "temperature_rise": '"80 K"',
 }
 
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S+)\s*$")
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d\s.+-]\S*)\s*$")
 
 
 def parse_quantity(value: object, dimension: str) -> float:
