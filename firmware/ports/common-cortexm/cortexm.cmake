@@ -1,6 +1,6 @@
 # Shared Cortex-M4F build rules of the arm ports and the target tests: flags, the core built
 # for the M4 once, and an image helper that links, writes .bin/.hex and prints the sizes.
-include_guard(GLOBAL)
+# Included by each port and the target tests; variables are per directory, targets global.
 
 set(SMA_CM_DIR ${CMAKE_CURRENT_LIST_DIR})
 set(SMA_CM_CPU_FLAGS -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16)

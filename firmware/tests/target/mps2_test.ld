@@ -26,14 +26,17 @@ SECTIONS
 
   .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > CODE
 
-  .data : ALIGN(4)
+  _sidata = ALIGN(4);
+  .data : AT(_sidata) ALIGN(4)
   {
     _sdata = .;
     *(.data .data.*)
+    /* Never empty: objcopy would place an empty .data at its RAM address and write a
+       400 MB .bin spanning flash to RAM. */
+    LONG(0)
     . = ALIGN(4);
     _edata = .;
-  } > RAM AT > CODE
-  _sidata = LOADADDR(.data);
+  } > RAM
 
   .bss (NOLOAD) : ALIGN(4)
   {
