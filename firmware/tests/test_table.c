@@ -120,6 +120,13 @@ static sma_error patch32(const ts_spec *s, uint32_t off, uint32_t v) {
   return parse_patched(s, off, b, 4);
 }
 
+/* Fewer rounds in QEMU, where one validation costs about a thousand times more. */
+#ifdef SMA_TARGET_TEST
+#define MUTATION_ROUNDS 2000u
+#else
+#define MUTATION_ROUNDS 20000u
+#endif
+
 /* ---- valid tables ---- */
 
 static void test_valid_table_parses_and_validates_with_fields_decoded(void **state) {
@@ -785,7 +792,7 @@ static void test_random_mutations_with_fixed_crc_never_read_out_of_bounds(void *
   s.types[0].max_on_ticks = 400;
   s.types[1].max_on_ticks = 400;
   len = ts_build(&s, base);
-  for (iter = 0; iter < 20000; iter++) {
+  for (iter = 0; iter < MUTATION_ROUNDS; iter++) {
     const uint32_t flips = 1 + ts_rand(&seed) % 4;
     uint32_t f;
     memcpy(buf, base, len);

@@ -47,19 +47,25 @@ static int cmp_names(const void *a, const void *b) { return strcmp((const char *
 int ts_list_subdirs(const char *dir, char (*names)[TS_NAME_MAX], int cap) {
   DIR *d = opendir(dir);
   struct dirent *e;
-  int n = 0;
+  int n = 0, i, kept = 0;
   if (d == NULL) return -1;
   while ((e = readdir(d)) != NULL && n < cap) {
-    char path[TS_PATH_MAX];
-    if (e->d_name[0] == '.' || strlen(e->d_name) >= TS_NAME_MAX) continue;
-    snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-    if (!is_dir(path)) continue;
-    memcpy(names[n], e->d_name, strlen(e->d_name) + 1u);
+    const size_t len = strlen(e->d_name);
+    if (e->d_name[0] == '.' || len >= TS_NAME_MAX) continue;
+    memcpy(names[n], e->d_name, len + 1u);
     n++;
   }
   closedir(d);
-  qsort(names, (size_t)n, sizeof names[0], cmp_names);
-  return n;
+  /* Only now test each entry: a minimal opendir() may allow one open directory at a time. */
+  for (i = 0; i < n; i++) {
+    char path[TS_PATH_MAX];
+    snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+    if (!is_dir(path)) continue;
+    if (kept != i) memcpy(names[kept], names[i], TS_NAME_MAX);
+    kept++;
+  }
+  qsort(names, (size_t)kept, sizeof names[0], cmp_names);
+  return kept;
 }
 
 sma_err ts_err_from_name(const char *name) {
