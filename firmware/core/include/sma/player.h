@@ -19,7 +19,10 @@ typedef struct {
 
 void sma_player_init(sma_player *p, const sma_table *t);
 
-/* Start `pattern` at its first step; the next call to next_period plays its first period. */
+/*
+ * Start `pattern` at its first step; the next call to next_period plays its first period.
+ * Returns SMA_E_PATTERN_COUNT (player unchanged) if there is no such pattern or no table.
+ */
 sma_err sma_player_start(sma_player *p, uint8_t pattern);
 
 /* Stop at once; the next period proposes all channels off. */

@@ -115,7 +115,11 @@ uint32_t sma_crc32(uint32_t crc, const void *data, size_t len);
 /* Structural parse and checks (spec section 3, steps 1-5): fills `t`, no run check. */
 sma_err sma_table_parse(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err);
 
-/* Full validation: parse plus the worst-case run check of every pattern (section 4.3). */
+/*
+ * Full validation: parse plus the worst-case run check of every pattern (section 4.3). `err`
+ * (may be NULL) gets the first error's code and location (section 3). No heap, about 1.2 kB
+ * of stack on a Cortex-M4; the run check plays up to 2^22 periods per pattern.
+ */
 sma_err sma_table_validate(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err);
 
 /* Step accessors on a parsed table (index < step_count, channel < channel_count). */
