@@ -27,7 +27,7 @@ static void outputs_dropped(sma_fw *fw, uint32_t tick) {
   uint8_t c;
   const uint8_t n = fw->board->channel_count;
   for (c = 0; c < n; c++) {
-    if (fw->levels & (1ul << c)) sma_tlm_push(&fw->tlm, tick, SMA_EV_EDGE, c, 0, 0);
+    if (fw->levels & (1u << c)) sma_tlm_push(&fw->tlm, tick, SMA_EV_EDGE, c, 0, 0);
   }
   fw->levels = 0;
   all_zero(fw);
@@ -159,7 +159,7 @@ static void boundary(sma_fw *fw, uint32_t tick) {
   fw->held_mask = r.held_mask;
   if ((r.hold_started | r.hold_ended) != 0u) {
     for (c = 0; c < n; c++) {
-      const uint32_t bit = 1ul << c;
+      const uint32_t bit = 1u << c;
       if (r.hold_started & bit) {
         sma_tlm_push(&fw->tlm, tick, SMA_EV_HOLD, c, fw->guard.hold_code[c], 1);
       } else if (r.hold_ended & bit) {
@@ -171,14 +171,14 @@ static void boundary(sma_fw *fw, uint32_t tick) {
   for (c = 0; c < n; c++) {
     const uint16_t h = fw->hi[c];
     if (h != 0u) {
-      lv |= 1ul << c;
+      lv |= 1u << c;
       if (h < p && h < nf) nf = h;
     }
   }
   changed = lv ^ fw->levels;
   if (changed != 0u) {
     for (c = 0; c < n; c++) {
-      if (changed & (1ul << c)) {
+      if (changed & (1u << c)) {
         sma_tlm_push(&fw->tlm, tick, SMA_EV_EDGE, c, (uint8_t)((lv >> c) & 1u), 0);
       }
     }
@@ -194,7 +194,7 @@ static void falls(sma_fw *fw, uint32_t tick) {
   uint16_t nf = NO_FALL;
   uint8_t c;
   for (c = 0; c < n; c++) {
-    const uint32_t bit = 1ul << c;
+    const uint32_t bit = 1u << c;
     const uint16_t h = fw->hi[c];
     if ((fw->levels & bit) == 0u || h >= fw->period_ticks) continue;
     if (h == now) {

@@ -23,7 +23,7 @@ sma_guard_result sma_guard_period(sma_guard *g, const sma_table *t, const uint16
   r.fault_channel = v.fault_mask != 0u ? v.fault_channel : -1;
   r.held_mask = v.fault_mask != 0u ? 0u : v.held_mask;
   for (c = 0; c < n; c++) {
-    const uint32_t bit = 1ul << c;
+    const uint32_t bit = 1u << c;
     /* On a fault everything is off (driven is all zero already); keep hi consistent. */
     hi[c] = v.fault_mask != 0u ? 0u : (uint16_t)sma_duty_hi_ticks(t, driven[c]);
     if (r.held_mask & bit) g->hold_code[c] = v.chan_code[c];

@@ -36,7 +36,7 @@ void hal_pwm_period(const uint16_t *hi, uint8_t n, uint16_t period) {
   fake_levels = 0;
   for (c = 0; c < n; c++) {
     fake_hi[c] = hi[c];
-    if (hi[c] > 0u) fake_levels |= 1ul << c;
+    if (hi[c] > 0u) fake_levels |= 1u << c;
   }
 }
 void hal_pwm_all_off(void) {

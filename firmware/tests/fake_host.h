@@ -130,4 +130,18 @@ static int host_events(host_event *out, int cap) {
   return n;
 }
 
+/* Commit a table into the fake flash through the store, as an upload would. */
+static uint8_t host_install(const uint8_t *t, uint32_t len, uint8_t channels) {
+  sma_store s;
+  sma_table view;
+  sma_error err;
+  uint8_t slot, st;
+  uint32_t next;
+  sma_store_boot(&s, &view, channels, 100);
+  st = sma_store_begin(&s, len, sma_get32(t + len - 4), &slot);
+  if (st == 0u) st = sma_store_block(&s, 0, t, len, &next);
+  if (st == 0u) st = sma_store_end(&s, &view, channels, 100, &err);
+  return st;
+}
+
 #endif

@@ -39,7 +39,7 @@ static struct {
 static FILE *trace;
 
 static void set_level(uint8_t c, int level) {
-  const uint32_t bit = 1ul << c;
+  const uint32_t bit = 1u << c;
   if (((pwm.levels & bit) != 0u) == (level != 0)) return;
   pwm.levels = level ? (pwm.levels | bit) : (pwm.levels & ~bit);
   if (trace != NULL) fprintf(trace, "%u %u %d\n", (unsigned)posix_tick, (unsigned)c, level);
@@ -64,7 +64,7 @@ void hal_pwm_period(const uint16_t *hi_ticks, uint8_t channel_count, uint16_t pe
 void hal_pwm_all_off(void) {
   uint8_t c;
   for (c = 0; c < SMA_MAX_CHANNELS; c++) {
-    if (pwm.levels & (1ul << c)) set_level(c, 0);
+    if (pwm.levels & (1u << c)) set_level(c, 0);
     pwm.hi[c] = 0;
   }
   pwm.levels = 0;
@@ -83,7 +83,7 @@ void posix_pwm_after_tick(uint32_t tick) {
     return;
   }
   for (c = 0; c < pwm.n; c++) {
-    if ((pwm.levels & (1ul << c)) && pwm.hi[c] < pwm.period && el >= pwm.hi[c]) set_level(c, 0);
+    if ((pwm.levels & (1u << c)) && pwm.hi[c] < pwm.period && el >= pwm.hi[c]) set_level(c, 0);
   }
 }
 
