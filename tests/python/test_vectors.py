@@ -55,3 +55,16 @@ def test_generator_reproduces_the_vectors_byte_for_byte():
     sys.modules["generate"] = gen  # dataclasses look their module up while it executes
     spec.loader.exec_module(gen)
     assert gen.main(["--check"]) == 0
+
+
+def test_steady_at_cap_sits_exactly_on_the_boundary():
+    from smadrive.limits import run_check
+    from smadrive.table import decode
+
+    table = decode((VECTORS / "valid" / "steady_at_cap" / "table.bin").read_bytes())
+    assert run_check(table, 0, 1 << 22) is None
+    with pytest.raises(TableError) as ei:
+        run_check(table, 0, (1 << 22) - 1)
+    assert ei.value.line() == (
+        f"E_NOT_STEADY offset=- pattern=0 step=0 channel=- period={(1 << 22) - 1}"
+    )

@@ -370,6 +370,28 @@ def _max_steps():
     return tiny("\n" + "\n".join(out), types=quick)
 
 
+def cap_source(off_ticks: int) -> str:
+    """X on 1000 one-tick periods, then off: one repetition of 1000 + off_ticks periods."""
+    t = thermal_type("T1", "1 ms", "0.1 W", "100 K/W", "20 K", "5 K", burst="400 s")
+    return tiny(
+        f"""
+[patterns.edge]
+repeat = "forever"
+steps = [ {{ on = ["X"], duration = "0.1 s" }}, {{ on = [], duration = "{off_ticks / 10000} s" }} ]
+""",
+        types=t,
+        pwm="100 us",
+    )
+
+
+@valid(
+    "steady_at_cap",
+    "repetition of 2^21 periods: the snapshots repeat at period 2^22 exactly, still accepted",
+)
+def _steady_at_cap():
+    return cap_source((1 << 21) - 1000)
+
+
 # --- invalid binaries -------------------------------------------------------------------------
 
 
@@ -811,6 +833,69 @@ steps = [ { on = ["Z"], duration = "11 s" }, { on = [], duration = "30 s" } ]
 """)
         ),
         line(E.E_ON_TIME, pattern=1, step=0, channel=2, period=1000),
+    )
+    # one period longer than steady_at_cap: the second snapshot would be at 2^22 + 2
+    add(
+        "not_steady_by_one",
+        "steady_at_cap with one more period: no snapshot repeats within 2^22 periods",
+        run_check_table_bytes(cap_source((1 << 21) - 999)),
+        line(E.E_NOT_STEADY, pattern=0, step=1, period=1 << 22),
+    )
+    add(
+        "same_period_two_channels",
+        "Y and Z break on-time in the same period: the lower channel (Y) is reported",
+        run_check_table_bytes(
+            tiny("""
+[patterns.both]
+repeat = 1
+steps = [ { on = ["X"], duration = "1 s" }, { on = ["Y", "Z"], duration = "12 s" },
+          { on = [], duration = "30 s" } ]
+""")
+        ),
+        line(E.E_ON_TIME, pattern=0, step=1, channel=1, period=100 + 1000),
+    )
+    add(
+        "cooldown_next_repetition",
+        "repeat 3: X needs 1.5 s of cooldown but repetition 2 of the first run starts it after 1 s",
+        run_check_table_bytes(
+            tiny("""
+[patterns.reps]
+repeat = 3
+steps = [ { on = ["X"], duration = "1 s" }, { on = [], duration = "1 s" } ]
+""")
+        ),
+        line(E.E_COOLDOWN, pattern=0, step=0, channel=0, period=200),
+    )
+    # 60 % PWM duty against a 50 % sustain and a 0.5 s burst: 0.1 s lost per second on
+    add(
+        "budget_partial_duty",
+        "60 % PWM duty drains a 0.5 s burst at 50 % sustain in about 5 s (duty counts, not on)",
+        run_check_table_bytes(
+            tiny(
+                """
+[patterns.pwm]
+repeat = 1
+steps = [ { on = ["X"], duration = "8 s", duty = "60 %" }, { on = [], duration = "30 s" } ]
+""",
+                types=TYPE_SMALL.replace('budget_burst = "20 s"', 'budget_burst = "0.5 s"'),
+            )
+        ),
+        "E_BUDGET",
+    )
+    add(
+        "thermal_partial_duty",
+        "200 K steady rise at full duty: 50 % PWM duty still settles above the 80 K limit",
+        run_check_table_bytes(
+            tiny(
+                """
+[patterns.half]
+repeat = 1
+steps = [ { on = ["Z"], duration = "6 s", duty = "50 %" }, { on = [], duration = "30 s" } ]
+""",
+                types=TYPE_SMALL.replace('r_thermal = "600 K/W"', 'r_thermal = "2000 K/W"'),
+            )
+        ),
+        "E_THERMAL",
     )
     return out
 
