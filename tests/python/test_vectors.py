@@ -66,5 +66,5 @@ def test_steady_at_cap_sits_exactly_on_the_boundary():
     with pytest.raises(TableError) as ei:
         run_check(table, 0, (1 << 22) - 1)
     assert ei.value.line() == (
-        f"E_NOT_STEADY offset=- pattern=0 step=0 channel=- period={(1 << 22) - 1}"
+        f"E_NOT_STEADY offset=- pattern=0 step=1 channel=- period={(1 << 22) - 1}"
     )
