@@ -114,3 +114,15 @@ def test_compile_refuses_a_binary_input(tmp_path):
 def test_missing_file_fails_in_one_line(tmp_path):
     r = run("show", tmp_path / "nope.toml")
     assert r.exit_code == 1 and "cannot read" in r.output and r.output.count("\n") == 1
+
+
+def test_show_of_a_refused_binary_prints_it_then_fails():
+    r = run("show", VECTORS / "invalid" / "cooldown_rerun" / "table.bin")
+    assert r.exit_code == 1
+    assert r.output.startswith("table v1 crc=0x")
+    assert "a board would refuse this table" in r.output and "E_COOLDOWN" in r.output
+
+
+def test_show_of_a_corrupt_binary_fails_in_one_line():
+    r = run("show", VECTORS / "invalid" / "bad_crc" / "table.bin")
+    assert r.exit_code == 1 and r.output.count("\n") == 1 and "E_CRC" in r.output

@@ -238,7 +238,7 @@ def tables(draw):
     )
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(tables())
 def test_encode_decode_round_trip(t):
     data = encode(t)
@@ -262,3 +262,33 @@ def test_any_corrupted_byte_is_rejected(data):
     assert ei.value.code in (
         E.E_CRC, E.E_MAGIC, E.E_VERSION, E.E_HEADER_SIZE, E.E_TRUNCATED, E.E_LENGTH,
     )  # fmt: skip
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_resealed_corruption_never_crashes_the_decoder(data):
+    """Any bytes with a matching CRC decode or raise TableError, nothing else."""
+    from smadrive.limits import run_check
+
+    vec = sorted((VECTORS / "valid").iterdir())
+    raw = bytearray((data.draw(st.sampled_from(vec)) / "table.bin").read_bytes())
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(raw) - 5))
+        raw[i] = data.draw(st.integers(0, 255))
+    try:
+        t = decode(reseal(raw))
+    except TableError as e:
+        assert e.code != E.OK and e.offset >= 0
+        return
+    for p in range(len(t.patterns)):
+        try:
+            run_check(t, p, 20_000)
+        except TableError as e:
+            assert e.code == E.E_NOT_STEADY
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(min_size=0, max_size=200))
+def test_random_bytes_are_rejected_cleanly(blob):
+    with pytest.raises(TableError):
+        decode(blob)

@@ -254,66 +254,51 @@ def _quote_if(k: str) -> str:
     return k if _BARE_KEY.match(k) else '"' + k + '"'
 
 
-def _nth_element(lines: list[str], line: int, col: int, n: int) -> tuple[int, int] | None:
-    """Position of element n of the array that starts after (line, col)."""
-    depth = 0
-    count = -1
-    started = False
-    i, j = line, col
-    while i < len(lines):
+def _significant(lines: list[str], line: int, col: int):
+    """(line, col, char) of every character outside comments and whitespace; a string is
+    reported once, as its opening quote."""
+    for i in range(line, len(lines)):
         s = lines[i]
-        in_str = False
+        j = col if i == line else 0
         while j < len(s):
             ch = s[j]
-            if in_str:
-                if ch == '"':
-                    in_str = False
-            elif ch == '"':
-                in_str = True
-                if started and depth == 1 and count == -1:
-                    pass
-            elif ch == "#":
+            if ch == "#":
                 break
-            elif ch in "[{":
-                if not started and ch == "[":
-                    started = True
-                    depth = 1
-                    count = 0
-                    if n == 0:
-                        k = j + 1
-                        while k < len(s) and s[k] in " \t":
-                            k += 1
-                        if k < len(s) and s[k] not in "#":
-                            return i, k
-                else:
-                    depth += 1
-            elif ch in "]}":
-                depth -= 1
-                if started and depth == 0:
-                    return None
-            elif ch == "," and started and depth == 1:
-                count += 1
-                if count == n:
-                    k = j + 1
-                    while k < len(s) and s[k] in " \t":
-                        k += 1
-                    if k >= len(s) or s[k] == "#":
-                        # element starts on a later line
-                        ii = i + 1
-                        while ii < len(lines) and not lines[ii].strip():
-                            ii += 1
-                        return (ii, 0) if ii < len(lines) else None
-                    return i, k
+            if ch in "\"'":
+                yield i, j, ch
+                k = j + 1
+                while k < len(s) and s[k] != ch:
+                    k += 2 if s[k] == "\\" and ch == '"' else 1
+                j = k + 1
+                continue
+            if not ch.isspace():
+                yield i, j, ch
             j += 1
-        i += 1
-        j = 0
-        if started and depth == 1 and count == -1:
-            pass
-        if started and n == 0 and depth == 1 and count == 0:
-            # first element on a line after "["
-            while i < len(lines) and (not lines[i].strip() or lines[i].strip().startswith("#")):
-                i += 1
-            return (i, 0) if i < len(lines) else None
+
+
+def _nth_element(lines: list[str], line: int, col: int, n: int) -> tuple[int, int] | None:
+    """Position (line, col) of element n of the first array that starts after (line, col)."""
+    depth = 0
+    count = 0
+    want_start = False
+    for i, j, ch in _significant(lines, line, col):
+        if depth == 0:
+            if ch == "[":
+                depth, want_start = 1, n == 0
+            continue
+        if want_start:
+            if ch == "]" and depth == 1:
+                return None
+            return i, j
+        if ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+            if depth == 0:
+                return None
+        elif ch == "," and depth == 1:
+            count += 1
+            want_start = count == n
     return None
 
 
