@@ -222,3 +222,18 @@ def random_tables(draw):
 @given(random_tables(), st.sampled_from([50, 200, 3000]))
 def test_fast_run_check_equals_reference(table, cap):
     check_both(table, cap)
+
+
+def test_saturation_near_32_bits_matches_the_reference():
+    # P = 65535 ticks: 65 536 on-periods are 2^32 - 2^16 ticks, so need_cool (base near 2^32)
+    # saturates at 0xFFFFFFFE; one period more and on_run saturates, and SAT + P > max_on.
+    P = 65535
+    kw = dict(max_on_ticks=0xFFFFFFFF, cooldown_pm=1000, heat_gain_mk=0, heat_cool_q16=65535)
+    ct = coil_type(cooldown_base_ticks=0xFFFFFF00, **kw)
+    t = decode(encode(table_of([(32_768, [1000]), (32_768, [1000]), (3, [0])], types=[ct], pwm=P)))
+    assert check_both(t, cap=140_000) == (E.E_COOLDOWN, (-1, 0, 0, 0, 65_539))
+    t = decode(encode(table_of([(30_000, [1000])] * 3 + [(3, [0])], types=[ct], pwm=P)))
+    assert check_both(t, cap=140_000) == (E.E_ON_TIME, (-1, 0, 2, 0, 65_537))
+    ct = coil_type(**{**kw, "max_on_ticks": 0xFFFFFFFF - 10})
+    t = decode(encode(table_of([(30_000, [1000])] * 3 + [(3, [0])], types=[ct], pwm=P)))
+    assert check_both(t, cap=140_000) == (E.E_ON_TIME, (-1, 0, 2, 0, 65_536))

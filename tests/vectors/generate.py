@@ -20,11 +20,15 @@ from pathlib import Path
 from smadrive.compiler import compile_source
 from smadrive.source import SourceError, parse_source
 from smadrive.table import (
+    CoilType,
     ErrorCode,
+    Pattern,
+    Table,
     TableError,
     canonical_text,
     crc32,
     decode,
+    encode,
     validate,
 )
 
@@ -896,6 +900,34 @@ steps = [ { on = ["Z"], duration = "6 s", duty = "50 %" }, { on = [], duration =
             )
         ),
         "E_THERMAL",
+    )
+
+    # 32-bit saturation (spec 4.2): P = 65535 ticks, need_cool and on_run near 2^32
+    def sat_table(base: int, max_on: int, steps: list[int]) -> bytes:
+        ct = CoilType("SAT", 1000, 1000, max_on, base, 4_000_000, 1000, 65535, 0, 1, 0)
+        P = 65535
+        t = Table(
+            tick_us=100,
+            pwm_period_ticks=P,
+            max_channels_on=1,
+            coil_types=[ct],
+            channels=[("X", 0)],
+            patterns=[Pattern("sat", 0, len(steps) + 1, 0, 0)],
+            steps=[(n * P, [1000]) for n in steps] + [(3 * P, [0])],
+        )
+        return encode(t)
+
+    add(
+        "saturated_need_cool",
+        "on 65536 periods of 65535 ticks, cooldown base 0xFFFFFF00: need_cool saturates",
+        sat_table(0xFFFFFF00, 0xFFFFFFFF, [32_768, 32_768]),
+        line(E.E_COOLDOWN, pattern=0, step=0, channel=0, period=65_539),
+    )
+    add(
+        "saturated_on_run",
+        "on_run saturates at 0xFFFFFFFE after 65537 periods; then SAT + P > max_on 0xFFFFFFFF",
+        sat_table(0, 0xFFFFFFFF, [30_000, 30_000, 30_000]),
+        line(E.E_ON_TIME, pattern=0, step=2, channel=0, period=65_537),
     )
     return out
 
