@@ -126,3 +126,22 @@ def test_show_of_a_refused_binary_prints_it_then_fails():
 def test_show_of_a_corrupt_binary_fails_in_one_line():
     r = run("show", VECTORS / "invalid" / "bad_crc" / "table.bin")
     assert r.exit_code == 1 and r.output.count("\n") == 1 and "E_CRC" in r.output
+
+
+def test_every_registered_command_is_on_the_group():
+    from smadrive.commands import COMMAND_MODULES
+
+    assert {"check", "compile", "show"} <= set(COMMAND_MODULES)
+    assert set(COMMAND_MODULES) <= set(main.commands)
+    r = run("--help")
+    assert r.exit_code == 0 and all(name in r.output for name in ("check", "compile", "show"))
+
+
+def test_python_dash_m_runs_the_cli():
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "smadrive", "--version"], capture_output=True, text=True, check=False
+    )
+    assert r.returncode == 0 and "smadrive, version" in r.stdout
