@@ -139,7 +139,7 @@ def test_run_check_error_in_a_shift_pattern_names_the_generated_step():
         (
             'duty = { Z = "40 %" }',
             'duty = { Z = "40.05 %" }',
-            "patterns.walk.steps[1].duty",
+            "patterns.walk.steps[1].duty.Z",
             "whole number of per mille",
         ),
         (

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass
 
 from smadrive.limits import Breach, describe_breach, run_check
-from smadrive.source import PatternSpec, Source, SourceError, StepSpec, keypath
-from smadrive.table import CoilType, ErrorCode, Pattern, Table, TableError, encode
+from smadrive.source import PatternSpec, Source, SourceError, StepSpec, keypath, split_keypath
+from smadrive.table import CoilType, ErrorCode, Pattern, Table, TableError, decode, encode
 from smadrive.units import format_seconds
 
 __all__ = ["CompileResult", "compile_source", "derive_coil_type", "round_half_up"]
@@ -20,10 +20,12 @@ def round_half_up(x: float) -> int:
 
 @dataclass
 class CompileResult:
+    """A compiled, validated table: ``data`` are its bytes, ``table`` its decoded form."""
+
     table: Table
     data: bytes
     source: Source
-    step_keys: list[str]  # source key of every table step
+    step_keys: list[str]  # the source key of every table step, for messages
     pattern_names: list[str]
 
 
@@ -174,8 +176,6 @@ def compile_source(
         steps=steps,
     )
     data = encode(table)
-    from smadrive.table import decode
-
     try:
         table = decode(data)
     except TableError as e:  # the checks above should make this unreachable
@@ -218,11 +218,12 @@ def _step(src, st: StepSpec, key, pwm, coil_types, channels, pat: PatternSpec, i
     for coil, frac in st.on.items():
         ch = src.coils[coil].channel
         ct = coil_types[channels[ch][1]]
-        dk = (
-            keypath(*_split(key), "duty")
-            if pat.shift is None
-            else keypath(*_split(pat.shift.key), "duty")
-        )
+        if pat.shift is not None:
+            dk = keypath(*_split(pat.shift.key), "duty")
+        elif coil in st.duty_keys:
+            dk = keypath(*_split(key), "duty", coil)
+        else:
+            dk = keypath(*_split(key), "duty")
         d = _per_mille(src, frac, dk, "duty")
         if d > ct.max_duty_pm:
             raise src.error(
@@ -244,10 +245,8 @@ def _step(src, st: StepSpec, key, pwm, coil_types, channels, pat: PatternSpec, i
     return duration, duties
 
 
-def _split(key: str):
-    from smadrive.source import _split_keypath
-
-    return _split_keypath(key.split(" (generated")[0])
+def _split(key: str) -> list[str | int]:
+    return split_keypath(key.split(" (generated")[0])
 
 
 def _breach_error(src: Source, table: Table, pat: PatternSpec, b: Breach, key: str):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from smadrive.table import NAME_CHARS
@@ -23,6 +23,7 @@ __all__ = [
     "load_source",
     "parse_source",
     "keypath",
+    "split_keypath",
     "shift_period",
 ]
 
@@ -101,6 +102,7 @@ class StepSpec:
     on: dict[str, float]
     duration: float
     key: str
+    duty_keys: frozenset[str] = frozenset()  # coils whose duty has its own key (duty.<coil>)
 
 
 @dataclass
@@ -161,7 +163,6 @@ class Source:
     coil_types: dict[str, CoilTypeSpec]
     coils: dict[str, Coil]
     patterns: dict[str, PatternSpec]
-    key_lines: dict[str, int] = field(default_factory=dict, repr=False)
 
     def error(self, key: str, message: str) -> SourceError:
         return SourceError(self.path, key, message, locate(self.text, key))
@@ -202,7 +203,7 @@ def parse_source(text: str, path: str = "<source>") -> Source:
 
 def locate(text: str, key: str) -> int | None:
     """Best-effort TOML line of ``key`` (a keypath) in ``text``; None when not found."""
-    parts = _split_keypath(key)
+    parts = split_keypath(key)
     if not parts:
         return None
     lines = text.splitlines()
@@ -313,7 +314,8 @@ def _header(line: str) -> list[str] | None:
     return out
 
 
-def _split_keypath(key: str) -> list[str | int]:
+def split_keypath(key: str) -> list[str | int]:
+    """Inverse of ``keypath``: 'a."b.c"[2]' -> ['a', 'b.c', 2]."""
     out: list[str | int] = []
     for m in re.finditer(r'"((?:[^"\\]|\\.)*)"|\[(\d+)\]|([A-Za-z0-9_-]+)', key):
         if m.group(1) is not None:
@@ -344,7 +346,7 @@ class _Parser:
             if k not in required and k not in optional:
                 allowed = ", ".join(required + optional)
                 raise self.err(
-                    keypath(*_split_keypath(key), k) if key else k,
+                    keypath(*split_keypath(key), k) if key else k,
                     f"unknown key {k!r} (allowed here: {allowed})",
                 )
         for k in required:
@@ -562,37 +564,39 @@ class _Parser:
         on_list = v["on"]
         if not isinstance(on_list, list):
             raise self.err(
-                keypath(*_split_keypath(key), "on"),
+                keypath(*split_keypath(key), "on"),
                 "must be a list of coil names ([] for a rest step)",
             )
         names: list[str] = []
         for i, c in enumerate(on_list):
-            k = keypath(*_split_keypath(key), "on", i)
+            k = keypath(*split_keypath(key), "on", i)
             n = self.coil_ref(c, k, coils)
             if n in names:
                 raise self.err(k, f'coil "{n}" is listed twice')
             names.append(n)
-        duration = self.quantity(v["duration"], keypath(*_split_keypath(key), "duration"), "time")
+        duration = self.quantity(v["duration"], keypath(*split_keypath(key), "duration"), "time")
         if duration <= 0:
             raise self.err(
-                keypath(*_split_keypath(key), "duration"), "a step must last longer than 0 s"
+                keypath(*split_keypath(key), "duration"), "a step must last longer than 0 s"
             )
-        dkey = keypath(*_split_keypath(key), "duty")
+        dkey = keypath(*split_keypath(key), "duty")
         duty = v.get("duty", "100 %")
         on: dict[str, float] = {}
         if isinstance(duty, dict):
             for c in duty:
-                k = keypath(*_split_keypath(dkey), c)
+                k = keypath(*split_keypath(dkey), c)
                 if c not in coils:
                     raise self.err(k, f'coil "{c}" is not on this robot')
                 if c not in names:
                     raise self.err(k, f'coil "{c}" has a duty but is not in "on"')
             for n in names:
-                on[n] = self.duty(duty[n], keypath(*_split_keypath(dkey), n)) if n in duty else 1.0
+                on[n] = self.duty(duty[n], keypath(*split_keypath(dkey), n)) if n in duty else 1.0
         else:
             d = self.duty(duty, dkey)
             on = {n: d for n in names}
-        return StepSpec(on, duration, key)
+        return StepSpec(
+            on, duration, key, frozenset(duty) if isinstance(duty, dict) else frozenset()
+        )
 
     def shift(self, v: object, key: str, robot: Robot, coils: dict[str, Coil]) -> ShiftSpec:
         v = self.table(v, key)
@@ -600,27 +604,25 @@ class _Parser:
         if not robot.ring:
             raise self.err(key, "a shift pattern needs robot.ring (the coil order to shift along)")
         base = v["base"]
-        bkey = keypath(*_split_keypath(key), "base")
+        bkey = keypath(*split_keypath(key), "base")
         if not isinstance(base, list) or not base:
             raise self.err(bkey, "must be a non-empty list of coil names")
         names = []
         for i, c in enumerate(base):
-            k = keypath(*_split_keypath(bkey), i)
+            k = keypath(*split_keypath(bkey), i)
             n = self.coil_ref(c, k, coils)
             if n not in robot.ring:
                 raise self.err(k, f'coil "{n}" is not in robot.ring, so it cannot be shifted')
             if n in names:
                 raise self.err(k, f'coil "{n}" is listed twice')
             names.append(n)
-        step = self.quantity(v["step"], keypath(*_split_keypath(key), "step"), "time")
+        step = self.quantity(v["step"], keypath(*split_keypath(key), "step"), "time")
         if step <= 0:
-            raise self.err(
-                keypath(*_split_keypath(key), "step"), "a step must last longer than 0 s"
-            )
-        duty = self.duty(v.get("duty", "100 %"), keypath(*_split_keypath(key), "duty"))
+            raise self.err(keypath(*split_keypath(key), "step"), "a step must last longer than 0 s")
+        duty = self.duty(v.get("duty", "100 %"), keypath(*split_keypath(key), "duty"))
         count = None
         if "count" in v:
-            count = self.integer(v["count"], keypath(*_split_keypath(key), "count"), 1, 256)
+            count = self.integer(v["count"], keypath(*split_keypath(key), "count"), 1, 256)
         return ShiftSpec(names, step, duty, count, key)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import binascii
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 
 __all__ = [
@@ -195,7 +195,6 @@ class Table:
     steps: list[tuple[int, list[int]]]
     crc: int = 0
     length: int = 0
-    raw_fields: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def channel_count(self) -> int:
