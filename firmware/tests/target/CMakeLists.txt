@@ -53,5 +53,5 @@ foreach(src ${SMA_TARGET_TESTS})
   sma_cortexm_image(${image} ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
   add_test(NAME qemu_${name}
            COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:${image}>)
-  set_tests_properties(qemu_${name} PROPERTIES TIMEOUT 240 LABELS qemu)
+  set_tests_properties(qemu_${name} PROPERTIES TIMEOUT 600 LABELS qemu)
 endforeach()

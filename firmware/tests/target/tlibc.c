@@ -702,7 +702,9 @@ struct tdir {
   struct dirent ent;
 };
 
-static struct tdir tl_dir;
+/* A few at once: listings nest (a listing opens each entry to see whether it is a directory). */
+#define TL_DIRS 4
+static struct tdir tl_dir_pool[TL_DIRS];
 
 static size_t trimmed_len(const char *p) {
   size_t n = strlen(p);
@@ -720,14 +722,18 @@ static int known_dir(const char *path) {
 }
 
 DIR *opendir(const char *path) {
-  size_t n = trimmed_len(path);
-  if (tl_dir.used || n >= sizeof tl_dir.path || !known_dir(path)) return NULL;
-  memcpy(tl_dir.path, path, n);
-  tl_dir.path[n] = '\0';
-  tl_dir.plen = n;
-  tl_dir.next = 0;
-  tl_dir.used = 1;
-  return &tl_dir;
+  size_t n = trimmed_len(path), i;
+  struct tdir *d = NULL;
+  for (i = 0; i < TL_DIRS && d == NULL; i++) {
+    if (!tl_dir_pool[i].used) d = &tl_dir_pool[i];
+  }
+  if (d == NULL || n >= sizeof d->path || !known_dir(path)) return NULL;
+  memcpy(d->path, path, n);
+  d->path[n] = '\0';
+  d->plen = n;
+  d->next = 0;
+  d->used = 1;
+  return d;
 }
 
 /* Children of the directory: recorded directories one level below it. Files are not listed
