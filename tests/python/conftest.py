@@ -5,8 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from smadrive.table import CoilType, Pattern, Table
+
+# No example database: runs stay reproducible from the seed and leave no .hypothesis/ behind.
+settings.register_profile("smadrive", database=None)
+settings.load_profile("smadrive")
 
 ROOT = Path(__file__).resolve().parents[2]
 PATTERNS = ROOT / "tools" / "patterns"
