@@ -11,3 +11,12 @@ target_compile_definitions(smadrive-stm32f4 PRIVATE SMA_STM32_BOARD="${SMA_STM32
 set_target_properties(smadrive-stm32f4 PROPERTIES C_EXTENSIONS ON)
 target_compile_options(smadrive-stm32f4 PRIVATE ${SMA_WARNINGS})
 sma_cortexm_image(smadrive-stm32f4 ${CMAKE_CURRENT_LIST_DIR}/stm32f4.ld)
+
+# The whole .bin spans the table-slot sectors 1-2 (as 0xFF): flashing it erases the stored
+# tables. These two pieces (sector 0; sectors 3+) can be written without touching the slots.
+add_custom_command(TARGET smadrive-stm32f4 POST_BUILD
+  COMMAND ${CMAKE_OBJCOPY} -O binary -j .boot $<TARGET_FILE:smadrive-stm32f4>
+          $<TARGET_FILE_DIR:smadrive-stm32f4>/smadrive-stm32f4-boot.bin
+  COMMAND ${CMAKE_OBJCOPY} -O binary -j .text -j .ARM.exidx -j .data $<TARGET_FILE:smadrive-stm32f4>
+          $<TARGET_FILE_DIR:smadrive-stm32f4>/smadrive-stm32f4-app.bin
+  VERBATIM)
