@@ -5,7 +5,7 @@
 #include "hal_uart.h"
 #include "sma/firmware.h"
 
-#define P(fw) ((fw)->reply + SMA_FRAME_HDR)
+#define P(fw) SMA_FW_PAYLOAD(fw)
 #define ERR_LEN 21u
 
 /* Error reply body: status, then offset, pattern, step, channel, period (i32, -1 = n/a). */

@@ -20,6 +20,7 @@ uint8_t sma_fw_window(void) {
 static void all_zero(sma_fw *fw) {
   memset(fw->hi, 0, sizeof fw->hi);
   fw->next_fall = NO_FALL;
+  fw->fall_n = fw->fall_i = 0;
 }
 
 /* Outputs went low now (stop, fault): report the falling edges of every channel that was high. */
@@ -134,8 +135,7 @@ static void boundary(sma_fw *fw, uint32_t tick) {
   sma_guard_result r;
   uint32_t lv = 0;
   uint32_t changed;
-  uint16_t nf = NO_FALL;
-  uint8_t c;
+  uint8_t c, k = 0;
 
   if (fw->run_request != 0u && !sma_fault_active(&fw->fault)) {
     fw->run_request = 0;
@@ -145,12 +145,13 @@ static void boundary(sma_fw *fw, uint32_t tick) {
       fw->running = false;
     }
   }
-  if (fw->running && !sma_player_next_period(&fw->player, fw->duty, NULL)) {
+  /* fw->hi holds the proposed duties, then (guard, in place) the on-ticks to drive. */
+  if (fw->running && !sma_player_next_period(&fw->player, fw->hi, NULL)) {
     end_run(fw, tick, SMA_RUN_END_DONE);
   }
-  if (!fw->running) memset(fw->duty, 0, sizeof fw->duty);
+  if (!fw->running) memset(fw->hi, 0, sizeof fw->hi);
 
-  r = sma_guard_period(&fw->guard, t, fw->duty, fw->hi);
+  r = sma_guard_period(&fw->guard, t, fw->hi, fw->hi);
   if (r.fault != SMA_OK) {
     fault_now(fw, (sma_fault_reason)r.fault, r.fault_channel, tick);
     return;
@@ -168,13 +169,23 @@ static void boundary(sma_fw *fw, uint32_t tick) {
     }
   }
   hal_pwm_period(fw->hi, n, p);
+  /* The channels that fall inside this period, in order of their fall (insertion sort of at
+   * most 22): each later tick then costs one compare, not a scan of every channel. */
   for (c = 0; c < n; c++) {
     const uint16_t h = fw->hi[c];
-    if (h != 0u) {
-      lv |= 1u << c;
-      if (h < p && h < nf) nf = h;
+    if (h == 0u) continue;
+    lv |= 1u << c;
+    if (h < p) {
+      uint8_t j = k++;
+      while (j > 0u && fw->hi[fw->fall_order[j - 1u]] > h) {
+        fw->fall_order[j] = fw->fall_order[j - 1u];
+        j--;
+      }
+      fw->fall_order[j] = c;
     }
   }
+  fw->fall_n = k;
+  fw->fall_i = 0;
   changed = lv ^ fw->levels;
   if (changed != 0u) {
     for (c = 0; c < n; c++) {
@@ -184,27 +195,22 @@ static void boundary(sma_fw *fw, uint32_t tick) {
     }
   }
   fw->levels = lv;
-  fw->next_fall = nf;
+  fw->next_fall = k != 0u ? fw->hi[fw->fall_order[0]] : NO_FALL;
 }
 
 /* Inside a period: the channels whose on-time ends at this tick went low (hal_pwm.h). */
 static void falls(sma_fw *fw, uint32_t tick) {
-  const uint8_t n = fw->table.channel_count;
   const uint16_t now = fw->in_period;
-  uint16_t nf = NO_FALL;
-  uint8_t c;
-  for (c = 0; c < n; c++) {
-    const uint32_t bit = 1u << c;
-    const uint16_t h = fw->hi[c];
-    if ((fw->levels & bit) == 0u || h >= fw->period_ticks) continue;
-    if (h == now) {
-      fw->levels &= ~bit;
+  while (fw->fall_i < fw->fall_n) {
+    const uint8_t c = fw->fall_order[fw->fall_i];
+    if (fw->hi[c] != now) break;
+    fw->fall_i++;
+    if (fw->levels & (1u << c)) {
+      fw->levels &= ~(1u << c);
       sma_tlm_push(&fw->tlm, tick, SMA_EV_EDGE, c, 0, 0);
-    } else if (h > now && h < nf) {
-      nf = h;
     }
   }
-  fw->next_fall = nf;
+  fw->next_fall = fw->fall_i < fw->fall_n ? fw->hi[fw->fall_order[fw->fall_i]] : NO_FALL;
 }
 
 void sma_fw_tick(sma_fw *fw, uint32_t tick) {
@@ -234,10 +240,11 @@ bool sma_fw_output_pending(const sma_fw *fw) {
 
 void sma_fw_send(sma_fw *fw, uint8_t type, uint8_t seq, uint16_t plen) {
   size_t n;
-  fw->reply[0] = type;
-  fw->reply[1] = seq;
-  fw->reply[2] = fw->window;
-  n = sma_frame_build(fw->reply, plen, fw->tx, sizeof fw->tx);
+  uint8_t *f = fw->io + SMA_IO_SHIFT;
+  f[0] = type;
+  f[1] = seq;
+  f[2] = fw->window;
+  n = sma_frame_build(f, plen, fw->io, sizeof fw->io);
   fw->tx_len = (uint16_t)n;
   fw->tx_off = 0;
 }
@@ -245,13 +252,13 @@ void sma_fw_send(sma_fw *fw, uint8_t type, uint8_t seq, uint16_t plen) {
 static void flush(sma_fw *fw) {
   if (fw->tx_off < fw->tx_len) {
     fw->tx_off = (uint16_t)(fw->tx_off +
-                            hal_uart_write(fw->tx + fw->tx_off, (size_t)(fw->tx_len - fw->tx_off)));
+                            hal_uart_write(fw->io + fw->tx_off, (size_t)(fw->tx_len - fw->tx_off)));
   }
   if (fw->tx_off >= fw->tx_len) fw->tx_off = fw->tx_len = 0;
 }
 
 static void send_error_frame(sma_fw *fw, uint8_t status, uint8_t seq, int32_t detail) {
-  uint8_t *p = fw->reply + SMA_FRAME_HDR;
+  uint8_t *p = SMA_FW_PAYLOAD(fw);
   p[0] = status;
   sma_put32(p + 1, (uint32_t)detail);
   sma_put32(p + 5, 0xFFFFFFFFu);
@@ -273,7 +280,7 @@ static void telemetry(sma_fw *fw) {
   room = room > SMA_FRAME_MIN + 3u ? room - SMA_FRAME_MIN - 3u : 0u;
   max = (uint8_t)(room / SMA_EVENT_SIZE > TLM_MAX_EVENTS ? TLM_MAX_EVENTS : room / SMA_EVENT_SIZE);
   if (max == 0u) return;
-  plen = sma_tlm_take(&fw->tlm, fw->reply + SMA_FRAME_HDR, max);
+  plen = sma_tlm_take(&fw->tlm, SMA_FW_PAYLOAD(fw), max);
   sma_fw_send(fw, SMA_MSG_TELEMETRY, 0, plen);
   flush(fw);
 }

@@ -23,6 +23,10 @@
 /* The tick faults a run if the main loop has not run for this many ticks (100 ms at 100 us). */
 #define SMA_LOOP_STALL_TICKS 1000u
 
+#define SMA_IO_SHIFT 4u
+/* Where a reply's payload is built (see sma_fw.io). */
+#define SMA_FW_PAYLOAD(fw) ((fw)->io + SMA_IO_SHIFT + SMA_FRAME_HDR)
+
 typedef enum { SMA_STATE_IDLE = 0, SMA_STATE_RUNNING = 1, SMA_STATE_FAULT = 2 } sma_state;
 
 typedef struct {
@@ -36,12 +40,14 @@ typedef struct {
   sma_player player;
   sma_guard guard;
   sma_fault fault;
-  uint16_t duty[SMA_MAX_CHANNELS];
-  uint16_t hi[SMA_MAX_CHANNELS];
-  uint16_t period_ticks; /* P of the active table; 0 without a table */
-  uint16_t in_period;    /* ticks since the current period began */
-  uint16_t next_fall;    /* smallest hi in (in_period, P) still to fall, 0xFFFF if none */
-  uint32_t levels;       /* channel levels as commanded, bit c = channel c */
+  uint16_t hi[SMA_MAX_CHANNELS]; /* on-ticks of the current period (proposed duties before) */
+  uint8_t fall_order[SMA_MAX_CHANNELS]; /* channels with 0 < hi < P, by ascending hi */
+  uint8_t fall_n;                       /* entries in fall_order */
+  uint8_t fall_i;                       /* next entry to fall */
+  uint16_t period_ticks;                /* P of the active table; 0 without a table */
+  uint16_t in_period;                   /* ticks since the current period began */
+  uint16_t next_fall;                   /* hi of fall_order[fall_i], 0xFFFF if none */
+  uint32_t levels;                      /* channel levels as commanded, bit c = channel c */
   uint32_t held_mask;
   uint32_t now; /* number of the last tick seen */
   bool ticked;  /* at least one tick seen */
@@ -61,8 +67,10 @@ typedef struct {
   sma_rx rx;
   sma_seqfilter seq;
   uint8_t window;
-  uint8_t reply[SMA_FRAME_MAX_OUT]; /* payload under construction */
-  uint8_t tx[SMA_WIRE_MAX_OUT];     /* wire bytes not yet accepted by the UART */
+  /* One buffer for output: a frame is built at io + SMA_IO_SHIFT and COBS-encoded in place to
+   * io (the encoder's output never overtakes its input, proto.h); then io[tx_off..tx_len) are
+   * the wire bytes the UART has not taken yet. */
+  uint8_t io[SMA_IO_SHIFT + SMA_FRAME_MAX_OUT + 2u];
   uint16_t tx_len;
   uint16_t tx_off;
 } sma_fw;
@@ -89,7 +97,7 @@ bool sma_fw_output_pending(const sma_fw *fw);
  * in frame[0..len)) and queue the reply. Used by sma_fw_poll; exposed for tests. */
 void sma_cmd_handle(sma_fw *fw, const uint8_t *frame, uint16_t len);
 
-/* Queue the frame whose payload (plen bytes) is at fw->reply + 3 for transmission (the tx
+/* Queue the frame whose payload (plen bytes) is at SMA_FW_PAYLOAD(fw) for transmission (the tx
  * buffer must be empty: sma_fw_poll only handles a frame then). */
 void sma_fw_send(sma_fw *fw, uint8_t type, uint8_t seq, uint16_t plen);
 

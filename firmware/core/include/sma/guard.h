@@ -30,7 +30,8 @@ void sma_guard_reset(sma_guard *g, const sma_table *t);
  * One PWM period: check `proposed` (duty per channel) against every limit, write the on-ticks
  * to drive into hi[channel_count] (0 for held channels, all 0 on a fault) and advance the
  * limit state with what is driven. Called every period, also when idle (all zero), so
- * cooldowns and the thermal estimate keep running between runs.
+ * cooldowns and the thermal estimate keep running between runs. `hi` may be `proposed` (the
+ * duties are read before any on-tick is written).
  */
 sma_guard_result sma_guard_period(sma_guard *g, const sma_table *t, const uint16_t *proposed,
                                   uint16_t *hi);

@@ -14,14 +14,14 @@
 #define SMA_FRAME_MIN (SMA_FRAME_HDR + SMA_FRAME_CRC)
 #define SMA_BLOCK_MAX 256u                      /* upload block data bytes */
 #define SMA_PAYLOAD_MAX_IN (4u + SMA_BLOCK_MAX) /* host -> board */
-#define SMA_PAYLOAD_MAX_OUT 420u                /* board -> host (identify) */
+#define SMA_PAYLOAD_MAX_OUT 412u /* board -> host: identify is 68 + 22 + 8 x 40 = 410 */
 #define SMA_FRAME_MAX_IN (SMA_FRAME_MIN + SMA_PAYLOAD_MAX_IN)
 #define SMA_FRAME_MAX_OUT (SMA_FRAME_MIN + SMA_PAYLOAD_MAX_OUT)
 /* COBS adds a code byte per started block of 254 (at least one) and a 0x00 delimiter. */
 #define SMA_COBS_MAX(n) ((n) + (n) / 254u + 2u)
 #define SMA_WIRE_MAX_IN SMA_COBS_MAX(SMA_FRAME_MAX_IN)
 #define SMA_WIRE_MAX_OUT SMA_COBS_MAX(SMA_FRAME_MAX_OUT)
-#define SMA_WINDOW_MAX 8u
+#define SMA_WINDOW_MAX 4u /* = replies remembered for duplicates */
 
 /* Message types. Replies are the command type | 0x80. */
 enum {
@@ -80,7 +80,8 @@ static inline uint32_t sma_get32(const uint8_t *b) {
 }
 
 /* COBS-encode `len` bytes and append the 0x00 delimiter; returns the wire length, 0 if it
- * does not fit in cap. */
+ * does not fit in cap. In place is allowed with out = in - 3 or lower and len < 1000: the
+ * output (at most 1 + len + len/254 bytes ahead of its start) never overtakes the input. */
 size_t sma_cobs_encode(const uint8_t *in, size_t len, uint8_t *out, size_t cap);
 
 /* COBS-decode in place (buf holds the bytes between delimiters); returns the decoded length
@@ -119,7 +120,7 @@ size_t sma_frame_build(uint8_t *frame, size_t plen, uint8_t *out, size_t cap);
  * command is NOT applied again. Anything else is out of order and refused with an ERROR frame
  * naming the expected seq.
  */
-#define SMA_REPLY_CACHE_PAYLOAD 24u
+#define SMA_REPLY_CACHE_PAYLOAD 21u /* the longest state-changing reply: an error */
 typedef struct {
   uint8_t seq;
   uint8_t type;

@@ -19,7 +19,7 @@ typedef enum {
 enum { SMA_RUN_END_DONE = 0, SMA_RUN_END_STOP = 1, SMA_RUN_END_FAULT = 2 };
 
 #define SMA_EVENT_SIZE 8u
-#define SMA_TLM_RING 64u /* power of two */
+#define SMA_TLM_RING 32u /* power of two */
 
 typedef struct {
   uint32_t tick;
