@@ -202,7 +202,7 @@ def random_tables(draw):
                 cooldown_base_ticks=draw(st.integers(0, 10 * pwm)),
                 budget_burst_ticks=draw(st.integers(pwm, 30 * pwm)),
                 budget_sustain_pm=draw(st.integers(1, 1000)),
-                heat_cool_q16=draw(st.integers(2000, 65535)),
+                heat_cool_q16=draw(st.one_of(st.integers(1, 300), st.integers(2000, 65535))),
                 heat_gain_mk=draw(st.integers(0, 50_000)),
                 heat_limit_mk=limit,
                 heat_resume_mk=limit - 1,
@@ -237,3 +237,24 @@ def test_saturation_near_32_bits_matches_the_reference():
     ct = coil_type(**{**kw, "max_on_ticks": 0xFFFFFFFF - 10})
     t = decode(encode(table_of([(30_000, [1000])] * 3 + [(3, [0])], types=[ct], pwm=P)))
     assert check_both(t, cap=140_000) == (E.E_ON_TIME, (-1, 0, 2, 0, 65_536))
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    st.integers(0, 200_000),
+    st.integers(1, 65535),
+    st.integers(0, 20_000),
+    st.integers(0, 400),
+    st.integers(0, 10**9),
+)
+def test_heat_iterate_equals_period_by_period(h0, q, g, n, limit):
+    from smadrive.limits import heat_iterate
+
+    limit = max(limit, h0)
+    h, breach = h0, -1
+    for j in range(n):
+        h = h - ((h * q) >> 16) + g
+        if h > limit:
+            breach = j
+            break
+    assert heat_iterate(h0, q, g, limit, n) == ((-1, breach) if breach >= 0 else (h, -1))

@@ -23,6 +23,7 @@ __all__ = [
     "run_check_reference",
     "run_check_table",
     "describe_breach",
+    "heat_iterate",
 ]
 
 COOL = 0xFFFFFFFF
@@ -184,6 +185,33 @@ def run_check_reference(table: Table, p: int, max_periods: int = CHECK_MAX_PERIO
                     k += 1
 
 
+def heat_iterate(h: int, q: int, g: int, limit: int, n: int) -> tuple[int, int]:
+    """Apply ``h <- h - ((h*q) >> 16) + g`` up to n times (spec 4.2's heat update, duty fixed).
+
+    Returns ``(h_n, -1)``, or ``(-1, j)`` when iteration j (0-based) is the first whose result
+    exceeds ``limit`` (requires h <= limit, which holds in every checked run). Exact, and fast
+    for any q: while ``(h*q) >> 16`` stays the same value k the map adds the constant g - k,
+    so each such run of periods is one jump; a fixed point ends the iteration.
+    """
+    j = 0
+    while j < n:
+        k = (h * q) >> 16
+        delta = g - k
+        if delta == 0:
+            return h, -1  # fixed point: every later period is the same
+        if delta > 0:
+            h_max = (((k + 1) << 16) - 1) // q  # largest h with (h*q) >> 16 == k
+            m = min((h_max - h) // delta + 1, n - j)
+            if h + m * delta > limit:
+                return -1, j + (limit - h) // delta
+        else:
+            h_min = ((k << 16) + q - 1) // q  # smallest h with (h*q) >> 16 == k
+            m = min((h - h_min) // -delta + 1, n - j)
+        h += m * delta
+        j += m
+    return h, -1
+
+
 class _Channel:
     """Per-channel fast simulation over merged runs of equal duty (segments)."""
 
@@ -207,14 +235,7 @@ class _Channel:
             else:
                 st.off_run = o
         st.level = min(self.B, st.level + n * self.a)
-        h = st.heat
-        q = ct.heat_cool_q16
-        for _ in range(n):
-            d = (h * q) >> 16
-            if d == 0:
-                break
-            h -= d
-        st.heat = h
+        st.heat, _ = heat_iterate(st.heat, ct.heat_cool_q16, 0, ct.heat_limit_mk, n)
 
     def play_on(self, st: ChannelState, d: int, n: int) -> tuple[int, ErrorCode] | None:
         """Play n periods at duty d>0; return (offset, code) of the first breach, or None."""
@@ -246,18 +267,9 @@ class _Channel:
         # thermal: iterate the (monotone) heat map until a fixed point, the limit or the end
         limit = first if first < n else n
         gh = ct.heat_gain_mk * hi // P
-        q = ct.heat_cool_q16
-        lim = ct.heat_limit_mk
-        h = st.heat
-        j = 0
-        while j < limit:
-            h2 = h - ((h * q) >> 16) + gh
-            if h2 > lim:
-                return j, ErrorCode.E_THERMAL
-            j += 1
-            if h2 == h:
-                break
-            h = h2
+        h, jt = heat_iterate(st.heat, ct.heat_cool_q16, gh, ct.heat_limit_mk, limit)
+        if jt >= 0:
+            return jt, ErrorCode.E_THERMAL
         if code is not None:
             return first, code
         # no breach: state after n periods
