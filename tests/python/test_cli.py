@@ -9,8 +9,7 @@ from smadrive import __version__
 from smadrive.cli import main
 from smadrive.table import canonical_text, decode
 
-from conftest import SHIPPED, VECTORS
-from test_source import GOOD
+from smadrive_testing import GOOD, SHIPPED, VECTORS
 
 
 def run(*args):

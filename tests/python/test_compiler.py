@@ -10,8 +10,7 @@ from smadrive.compiler import compile_source, derive_coil_type, round_half_up
 from smadrive.source import SourceError, load_source, parse_source
 from smadrive.table import validate
 
-from conftest import SHIPPED
-from test_source import GOOD
+from smadrive_testing import GOOD, SHIPPED
 
 
 def compile_text(text: str, **kw):

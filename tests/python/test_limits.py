@@ -19,7 +19,7 @@ from smadrive.limits import (
 )
 from smadrive.table import ErrorCode, TableError, decode, encode
 
-from conftest import coil_type, table_of
+from smadrive_testing import coil_type, table_of
 
 E = ErrorCode
 

@@ -13,47 +13,7 @@ from smadrive.source import (
     shift_period,
 )
 
-from conftest import SHIPPED
-
-GOOD = """\
-[robot]
-name = "t"
-channels = 3
-tick = "100 us"
-pwm_period = "10 ms"
-max_channels_on = 2
-ring = ["X", "Y", "Z"]
-
-[coil_types.T1]
-max_duty = "100 %"
-max_on = "10 s"
-cooldown = "0.5 s"
-cooldown_ratio = 1.0
-budget_burst = "20 s"
-budget_sustain = "50 %"
-power = "0.1 W"
-r_thermal = "600 K/W"
-tau = "1 s"
-max_rise = "80 K"
-resume_rise = "50 K"
-
-[coils]
-X = { channel = 0, type = "T1" }
-Y = { channel = 1, type = "T1" }
-Z = { channel = 2, type = "T1" }
-
-[patterns.walk]
-repeat = 2
-steps = [
-  { on = ["X"], duration = "1 s" },
-  { on = ["Y", "Z"], duration = "500 ms", duty = { Z = "40 %" } },
-  { on = [], duration = "3 s" },
-]
-
-[patterns.roll]
-shift = { base = ["X"], step = "0.6 s", duty = "50 %" }
-repeat = "forever"
-"""
+from smadrive_testing import GOOD, SHIPPED
 
 
 def bad(old: str, new: str) -> SourceError:

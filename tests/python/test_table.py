@@ -21,7 +21,7 @@ from smadrive.table import (
     name_ok,
 )
 
-from conftest import VECTORS, coil_type, table_of
+from smadrive_testing import VECTORS, coil_type, table_of
 
 E = ErrorCode
 

@@ -11,7 +11,7 @@ from smadrive.compiler import compile_source
 from smadrive.source import SourceError, parse_source
 from smadrive.table import TableError, canonical_text, validate
 
-from conftest import VECTORS
+from smadrive_testing import VECTORS
 
 VALID = sorted(p for p in (VECTORS / "valid").iterdir() if p.is_dir())
 INVALID = sorted(p for p in (VECTORS / "invalid").iterdir() if p.is_dir())
