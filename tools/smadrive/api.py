@@ -26,7 +26,6 @@ from pathlib import Path
 from smadrive import protocol as pr
 from smadrive.boards import OpenBoard, describe, open_board
 from smadrive.errors import (
-    BoardFaultError,
     ChannelMismatchError,
     Interrupted,
     LinkLostError,

@@ -1,0 +1,201 @@
+"""A grid of twin runs over patterns and step intervals (the paper's Fig. 7: BF, BG, BFG at
+0.1 .. 1.0 s, distance in 10 s), on local processes; results as a table, CSV/JSON and a plot.
+
+    from smadrive.sweep import sweep
+    cells = sweep("tools/patterns/circular.toml", ["BF", "BG", "BFG"], [0.1, 0.2, 0.5])
+
+Each cell compiles one pattern at one step and runs `smatwin run` (smadrive.simulate), in a
+concurrent.futures process pool (`workers`, default 2: the machine is shared). A Dask cluster
+(`scheduler=`) needs the dask dependency, which is not approved yet: asking for it fails with
+DependencyPendingError instead of pretending.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from smadrive.errors import DependencyPendingError, ExitCode, SmadriveError
+
+FIG7_PATTERNS = ["BF", "BG", "BFG"]
+FIG7_STEPS = [round(0.1 * k, 1) for k in range(1, 11)]
+
+
+@dataclass
+class Cell:
+    pattern: str
+    step_s: float
+    distance_mm: float | None = None
+    jump_height_mm: float | None = None
+    valid: bool = False
+    wall_s: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+    error: str | None = None
+    refused: bool = False  # the compiler refused the table: it breaks a coil limit
+
+
+def _run_cell(path: str, pattern: str, step: float, duration: float, scene: str | None) -> Cell:
+    from smadrive.simulate import simulate
+
+    c = Cell(pattern, step)
+    try:
+        r = simulate(path, pattern, step=step, duration=duration, scene=scene)
+    except SmadriveError as e:
+        c.error = e.line()
+        c.refused = e.code == ExitCode.TABLE_REFUSED
+        return c
+    c.distance_mm = r.get("distance_mm")
+    c.jump_height_mm = r.get("jump_height_mm")
+    c.valid = bool(r.get("valid"))
+    c.wall_s = float(r.get("command_wall_s", 0.0))
+    c.warnings = list(r.get("warnings", []))
+    return c
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """Dask is not an approved dependency yet: say so rather than fake a cluster."""
+    if scheduler is not None:
+        raise DependencyPendingError(
+            f"sweep --scheduler {scheduler}: running on a Dask cluster needs the dask "
+            "dependency, which is pending approval (not installed, not faked)",
+            "run without --scheduler: local processes (--workers N)",
+        )
+
+
+def sweep(
+    path: str | Path,
+    patterns: list[str],
+    steps: list[float],
+    *,
+    duration: float = 10.0,
+    scene: str | Path | None = None,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: Callable[[Cell], None] | None = None,
+) -> list[Cell]:
+    """Run every (pattern, step) cell; returns the cells in grid order (patterns, then steps).
+
+    A cell whose table breaks a coil limit is `refused` (a board would refuse it too): a
+    result, not a failure."""
+    check_scheduler(scheduler)
+    grid = [(p, s) for p in patterns for s in steps]
+    results: dict[tuple[str, float], Cell] = {}
+    sc = None if scene is None else str(scene)
+    if workers <= 1:
+        for p, s in grid:
+            c = _run_cell(str(path), p, s, duration, sc)
+            results[(p, s)] = c
+            if progress:
+                progress(c)
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            futs = [ex.submit(_run_cell, str(path), p, s, duration, sc) for p, s in grid]
+            for f in as_completed(futs):
+                c = f.result()
+                results[(c.pattern, c.step_s)] = c
+                if progress:
+                    progress(c)
+    return [results[k] for k in grid]
+
+
+def table_text(cells: list[Cell]) -> str:
+    """Distance in mm, one row per pattern, one column per step ('-' where a cell failed)."""
+    patterns = list(dict.fromkeys(c.pattern for c in cells))
+    steps = list(dict.fromkeys(c.step_s for c in cells))
+    by = {(c.pattern, c.step_s): c for c in cells}
+    head = "distance [mm]  " + "".join(f"{s:>8g}s" for s in steps)
+    lines = [head]
+    for p in patterns:
+        row = f"{p:<15}"
+        for s in steps:
+            c = by[(p, s)]
+            v = c.distance_mm
+            mark = "" if c.valid else "*"
+            text = "refused" if c.refused else "-" if v is None else f"{v:.1f}{mark}"
+            row += f"{text:>9}"
+        lines.append(row)
+    best = max(
+        (c for c in cells if c.valid and c.distance_mm is not None),
+        default=None,
+        key=lambda c: c.distance_mm,
+    )
+    if best is not None:
+        lines.append(f"best: {best.pattern} at {best.step_s:g} s: {best.distance_mm:.1f} mm")
+    if any(not c.valid for c in cells):
+        lines.append("* the twin marked the run not valid (see the CSV's warnings)")
+    if any(c.refused for c in cells):
+        lines.append("refused: the table breaks a coil limit at that step (board would refuse)")
+    if any(c.error and not c.refused for c in cells):
+        lines.append("-: the run failed (see the CSV's error column)")
+    return "\n".join(lines) + "\n"
+
+
+def write_results(cells: list[Cell], out_csv: Path | None, out_json: Path | None) -> None:
+    if out_csv is not None:
+        out_csv.parent.mkdir(parents=True, exist_ok=True)
+        with open(out_csv, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(
+                [
+                    "pattern",
+                    "step_s",
+                    "distance_mm",
+                    "jump_height_mm",
+                    "valid",
+                    "wall_s",
+                    "warnings",
+                    "error",
+                ]
+            )
+            for c in cells:
+                w.writerow(
+                    [
+                        c.pattern,
+                        c.step_s,
+                        c.distance_mm,
+                        c.jump_height_mm,
+                        int(c.valid),
+                        f"{c.wall_s:.3f}",
+                        " | ".join(c.warnings),
+                        c.error or "",
+                    ]
+                )
+    if out_json is not None:
+        out_json.parent.mkdir(parents=True, exist_ok=True)
+        out_json.write_text(json.dumps([asdict(c) for c in cells], indent=1) + "\n")
+
+
+def plot_cells(cells: list[Cell], out: Path, duration: float) -> Path:
+    """Distance against step interval, one line per pattern (like the paper's Fig. 7)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    for p in dict.fromkeys(c.pattern for c in cells):
+        pts = [(c.step_s, c.distance_mm) for c in cells if c.pattern == p and c.valid]
+        if pts:
+            xs, ys = zip(*pts, strict=True)
+            ax.plot(xs, ys, marker="o", label=p)
+    ax.set_xlabel("step interval [s]")
+    ax.set_ylabel(f"distance in {duration:g} s [mm]")
+    ax.set_title("crawl distance by pattern and step interval (twin)", fontsize=10)
+    ax.grid(color="0.9")
+    ax.legend()
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def timed(fn, *a, **kw):
+    t0 = time.monotonic()
+    r = fn(*a, **kw)
+    return r, time.monotonic() - t0
