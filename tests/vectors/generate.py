@@ -663,6 +663,12 @@ def invalid_binaries() -> dict[str, Bad]:
         line(E.E_DUTY, offset=ST + 8, step=0, channel=2),
     )
     add(
+        "duty_above_type_max",
+        "coil type max_duty_pm 800: step 0 drives channel 0 at 1000",
+        patch(base, CT + 8, "<H", 800),
+        line(E.E_DUTY, offset=ST + 4, step=0, channel=0),
+    )
+    add(
         "duty_too_small",
         "step 1 channel 0 duty 9: floor(100 * 9 / 1000) = 0 ticks",
         patch(base, ST + SS + 4, "<H", 9),
