@@ -176,3 +176,25 @@ def test_unreadable_file_is_a_source_error(tmp_path):
     p.write_bytes(b"name = '\xe9'\n")
     with pytest.raises(SourceError, match="not UTF-8"):
         load_source(p)
+
+
+def test_locate_in_an_array_of_tables():
+    text = GOOD.replace(
+        """steps = [
+  { on = ["X"], duration = "1 s" },
+  { on = ["Y", "Z"], duration = "500 ms", duty = { Z = "40 %" } },
+  { on = [], duration = "3 s" },
+]""",
+        """[[patterns.walk.steps]]
+on = ["X"]
+duration = "1 s"
+
+[[patterns.walk.steps]]
+on = ["Q"]
+duration = "1 s"
+""",
+    )
+    with pytest.raises(SourceError) as ei:
+        parse_source(text, "t.toml")
+    assert ei.value.key == "patterns.walk.steps[1].on[0]"
+    assert text.splitlines()[ei.value.line - 1] == 'on = ["Q"]'

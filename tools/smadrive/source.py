@@ -220,9 +220,20 @@ def locate(text: str, key: str) -> int | None:
                 break
         if used:
             break
+    rest = parts[used:]
+    if used and rest and isinstance(rest[0], int) and lines[best_line - 1].lstrip()[:2] == "[[":
+        # array of tables: element i is the i-th [[...]] header of that name
+        heads = [
+            i + 1
+            for i, ln in enumerate(lines)
+            if ln.lstrip()[:2] == "[[" and _header(ln) == [p for p in parts[:used]]
+        ]
+        if rest[0] >= len(heads):
+            return best_line
+        best_line = heads[rest[0]]
+        rest = rest[1:]
     pos_line = best_line  # 1-based line of the header (0 = top of file)
     found = pos_line if used else None
-    rest = parts[used:]
     # remaining parts: keys (search forward "key =") and indices (count '{' at depth 1)
     cur = max(pos_line - 1, 0)
     col = 0
