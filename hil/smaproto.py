@@ -142,7 +142,7 @@ def error_detail(payload: bytes) -> tuple:
 @dataclass
 class Link:
     port: object
-    timeout: float = 1.0
+    timeout: float = 0.5
     retries: int = 8
     seq: int = 0
     window: int = 1
@@ -202,8 +202,9 @@ class Link:
 
     def _exchange(self, type_: int, seq: int, payload: bytes, timeout: float) -> Frame:
         wire = frame(type_, seq, payload)
-        for _ in range(self.retries):
-            self.send(wire)
+        for attempt in range(self.retries):
+            # a 0x00 first ends any partial frame the board holds (protocol.md 4.3)
+            self.send(wire if attempt == 0 else b"\x00" + wire)
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline:
                 for f in self._poll_frames():
@@ -222,16 +223,20 @@ class Link:
         base = (self.seq + 1) & 0xFF
         seqs = [(base + i) & 0xFF for i in range(len(commands))]
         replies: list[Frame | None] = [None] * len(commands)
-        acked, sent, tries = 0, 0, 0
+        acked, sent, tries, resend = 0, 0, 0, False
         deadline = time.monotonic() + timeout
         while acked < len(commands):
             while sent < len(commands) and sent - acked < self.window:
                 t, p = commands[sent]
-                self.send(frame(t, seqs[sent], p))
+                self.send((b"\x00" if resend else b"") + frame(t, seqs[sent], p))
+                resend = False
                 sent += 1
             for f in self._poll_frames():
                 if f.type == ERROR:
-                    sent = acked  # go back to the first unacknowledged frame
+                    sent, resend = (
+                        acked,
+                        True,
+                    )  # go back to the first unacknowledged frame
                     continue
                 if (
                     acked < len(commands)
@@ -245,7 +250,7 @@ class Link:
                 tries += 1
                 if tries > self.retries:
                     raise TimeoutError(f"pipeline stalled at {acked}/{len(commands)}")
-                sent = acked
+                sent, resend = acked, True
                 deadline = time.monotonic() + timeout
         self.seq = seqs[-1] if seqs else self.seq
         return replies
