@@ -16,7 +16,7 @@ def run(*args):
     return CliRunner().invoke(main, [str(a) for a in args])
 
 
-def test_version():
+def test_version_prints_the_package_version():
     r = run("--version")
     assert r.exit_code == 0 and __version__ in r.output
 

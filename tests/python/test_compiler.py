@@ -23,11 +23,11 @@ def compile_error(text: str, **kw) -> SourceError:
     return ei.value
 
 
-def test_round_half_up():
+def test_round_half_up_rounds_every_half_upward():
     assert [round_half_up(x) for x in (0.5, 1.5, 2.5, 2.4999, -0.5)] == [1, 2, 3, 2, 0]
 
 
-def test_coil_type_integers():
+def test_coil_type_integers_follow_the_documented_formulas():
     ct = derive_coil_type(parse_source(GOOD, "t.toml"), "T1")
     q16 = round_half_up(65536 * (1 - math.exp(-0.01 / 1.0)))
     assert q16 == 652
@@ -40,7 +40,7 @@ def test_coil_type_integers():
     assert (ct.heat_limit_mk, ct.heat_resume_mk) == (80_000, 50_000)
 
 
-def test_steps_ticks_and_duties():
+def test_steps_become_ticks_and_per_mille_duties():
     t = compile_text(GOOD).table
     assert t.tick_us == 100 and t.pwm_period_ticks == 100
     assert t.steps[:3] == [(10_000, [1000, 0, 0]), (5000, [0, 1000, 400]), (30_000, [0, 0, 0])]

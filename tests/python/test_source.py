@@ -30,7 +30,7 @@ def test_shipped_sources_load(path):
     assert src.patterns
 
 
-def test_good_source_model():
+def test_a_good_source_loads_into_the_expected_model():
     src = parse_source(GOOD, "t.toml")
     assert src.robot.channels == 3 and src.robot.tick == pytest.approx(1e-4)
     walk = src.patterns["walk"]

@@ -41,7 +41,7 @@ def err(data: bytes) -> TableError:
     return ei.value
 
 
-def test_crc_check_value():
+def test_crc_of_123456789_is_the_check_value():
     assert crc32(b"123456789") == 0xCBF43926
 
 
@@ -72,7 +72,7 @@ def test_header_layout_is_little_endian_and_exact():
     assert struct.unpack_from("<I", data, len(data) - 4)[0] == crc32(data[:-4])
 
 
-def test_decode_inverts_encode():
+def test_decode_inverts_encode_on_a_small_table():
     t = table_of([(1, [1000, 0]), (2, [0, 500])])
     d = decode(encode(t))
     assert d.steps == t.steps and d.channels == t.channels and d.coil_types == t.coil_types
@@ -140,7 +140,7 @@ def test_duty_checks_per_channel_before_channels_on():
         (b"\xc3\xa9\0\0", False),
     ],
 )
-def test_name_rules(name, ok):
+def test_name_fields_follow_spec_2_6(name, ok):
     assert name_ok(name) is ok
 
 

@@ -26,7 +26,7 @@ def test_there_are_enough_vectors():
 
 
 @pytest.mark.parametrize("case", VALID, ids=lambda p: p.name)
-def test_valid_vector(case):
+def test_valid_vector_compiles_byte_identical_and_dumps_its_text(case):
     data = (case / "table.bin").read_bytes()
     res = compile_source(parse_source((case / "source.toml").read_text(), "source.toml"))
     assert res.data == data  # byte-identical compile
@@ -34,7 +34,7 @@ def test_valid_vector(case):
 
 
 @pytest.mark.parametrize("case", INVALID, ids=lambda p: p.name)
-def test_invalid_vector(case):
+def test_invalid_vector_fails_with_exactly_its_error(case):
     expected = (case / "error.txt").read_text()
     assert expected.endswith("\n") and expected.count("\n") == 1
     expected = expected[:-1]
