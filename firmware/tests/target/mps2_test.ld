@@ -1,9 +1,10 @@
-/* Linker script of the on-target test images: QEMU mps2-an386, code in SSRAM1, data in
-   SSRAM2/3, with a heap for the test support code and a large stack for table buffers. */
+/* Linker script of the on-target test images: QEMU mps2-an386, code in SSRAM1, data and a
+   large stack (table buffers) in SSRAM2/3, the test support code's heap in the 16 MiB PSRAM. */
 MEMORY
 {
   CODE (rx)  : ORIGIN = 0x00000000, LENGTH = 4M
   RAM  (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
+  PSRAM (rwx) : ORIGIN = 0x21000000, LENGTH = 16M
 }
 
 ENTRY(Reset_Handler)
@@ -50,9 +51,9 @@ SECTIONS
   .heap (NOLOAD) : ALIGN(8)
   {
     _heap_start = .;
-    . += 2M;
+    . = ORIGIN(PSRAM) + LENGTH(PSRAM);
     _heap_end = .;
-  } > RAM
+  } > PSRAM
 
   .stack (NOLOAD) : ALIGN(8)
   {
