@@ -1,0 +1,69 @@
+// Force evaluation shared by all integrators, with optional implicit Jacobian assembly.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "model.hpp"
+
+namespace smatwin {
+
+using Mat2 = Eigen::Matrix2d;
+
+// Where forces go. With `jac` set, the call is for an implicit step of length h: the coil
+// dashpots are condensed (their end-of-step length solved locally and written to xd_new),
+// and h*dfdv + h^2*dfdx (symmetric part) is subtracted from the Jacobian values `jac`.
+struct ForceOut {
+  Vec* f = nullptr;
+  Vec* xd_rate = nullptr;  // explicit: d(x_d)/dt per segment
+  Vec* xd_new = nullptr;   // implicit: x_d at the end of the step per segment
+  std::vector<double>* jac = nullptr;
+  double h = 0.0;
+  bool implicit = false;  // condensed coils (needs xd_new); jac may still be null
+  int contacts = 0;       // touching particles (diagnostics)
+  uint64_t modes = 0;     // hash of the non-smooth branches taken (contact, stick, slider, stops)
+  // Branch records: per coil segment (slider slides) and per shell particle (sticks). With
+  // `freeze` set the branches are read from them instead of decided (Newton on a fixed active
+  // set, against chattering); otherwise they are written.
+  std::vector<uint8_t>* seg_mode = nullptr;
+  std::vector<uint8_t>* stick_mode = nullptr;
+  bool freeze = false;
+  double band = 0.0;  // m: contact Jacobian also for particles this close above the ground
+};
+
+// Adds C to the (a,a) and (b,b) blocks and -C to (a,b) and (b,a): a pair element whose
+// linearised force on a is -C (x_a - x_b) (C already scaled by h or h^2).
+void AddPairBlock(const Model& m, std::vector<double>& jac, int a, int b, const Mat2& c);
+void AddBlock(const Model& m, std::vector<double>& jac, int row_p, int col_p, const Mat2& c);
+
+void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out);
+void CoilForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
+                ForceOut& out);
+void ContactForces(const Model& m, const Vec& q, const Vec& v, const std::vector<Anchor>& anchors,
+                   bool friction, ForceOut& out);
+
+// All forces including gravity. f is overwritten.
+void ComputeForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
+                   const std::vector<Anchor>& anchors, ForceOut& out);
+
+// Friction state after a step: new contacts anchor where they touch, slips drag the anchor.
+void UpdateAnchors(const Model& m, const Vec& q, const Vec& v, std::vector<Anchor>& anchors);
+
+// Series dashpot rate and tension of one segment (explicit form; shared with energy/tests).
+struct SegEval {
+  double tension;  // N, passive + active, pulling the ends together
+  double xd_rate;  // m/s
+};
+SegEval CoilSegment(const CoilParams& cp, const CoilSeg& sg, double x, double xdot, double xd,
+                    double F);
+
+struct Energy {
+  double kinetic, gravity, elastic;
+  double total() const { return kinetic + gravity + elastic; }
+};
+Energy ComputeEnergy(const Model& m, const State& s);
+
+inline Vec2 P(const Vec& q, int i) { return Vec2(q[2 * i], q[2 * i + 1]); }
+
+}  // namespace smatwin

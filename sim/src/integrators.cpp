@@ -1,0 +1,198 @@
+// Time integrators: semi-implicit (symplectic) Euler, classical RK4, and backward Euler with
+// Newton on a fixed-pattern sparse LDL^T (coil dashpots condensed into the step).
+#include <algorithm>
+#include <cmath>
+
+#include "sim.hpp"
+
+namespace smatwin {
+
+void Simulator::ForceAt(double tau, Vec& out) const {
+  const double fmax = model_.cp.f_max;
+  for (int c = 0; c < F0_.size(); ++c) out[c] = std::clamp(F0_[c] + rate_[c] * tau, 0.0, fmax);
+}
+
+void Simulator::StepSymplectic(State& s, double h) {
+  const Model& m = model_;
+  ForceAt(tau_, ws_.F);
+  ForceOut out;
+  out.f = &ws_.f;
+  out.xd_rate = &ws_.xd_rate;
+  ComputeForces(m, s.q, s.v, s.xd, ws_.F, s.anchors, out);
+  s.v += h * ws_.f.cwiseProduct(m.inv_mass);
+  s.q += h * s.v;
+  s.xd += h * ws_.xd_rate;
+}
+
+void Simulator::StepRk4(State& s, double h) {
+  const Model& m = model_;
+  ForceOut out;
+  out.f = &ws_.f;
+  out.xd_rate = &ws_.xd_rate;
+  auto eval = [&](const Vec& q, const Vec& v, const Vec& xd, double tau, Vec& kq, Vec& kv,
+                  Vec& kx) {
+    ForceAt(tau, ws_.F);
+    ComputeForces(m, q, v, xd, ws_.F, s.anchors, out);
+    kq = v;
+    kv = ws_.f.cwiseProduct(m.inv_mass);
+    kx = ws_.xd_rate;
+  };
+  eval(s.q, s.v, s.xd, tau_, ws_.k1q, ws_.k1v, ws_.k1x);
+  ws_.q1 = s.q + 0.5 * h * ws_.k1q;
+  ws_.v1 = s.v + 0.5 * h * ws_.k1v;
+  ws_.x1 = s.xd + 0.5 * h * ws_.k1x;
+  eval(ws_.q1, ws_.v1, ws_.x1, tau_ + 0.5 * h, ws_.k2q, ws_.k2v, ws_.k2x);
+  ws_.q1 = s.q + 0.5 * h * ws_.k2q;
+  ws_.v1 = s.v + 0.5 * h * ws_.k2v;
+  ws_.x1 = s.xd + 0.5 * h * ws_.k2x;
+  eval(ws_.q1, ws_.v1, ws_.x1, tau_ + 0.5 * h, ws_.k3q, ws_.k3v, ws_.k3x);
+  ws_.q1 = s.q + h * ws_.k3q;
+  ws_.v1 = s.v + h * ws_.k3v;
+  ws_.x1 = s.xd + h * ws_.k3x;
+  eval(ws_.q1, ws_.v1, ws_.x1, tau_ + h, ws_.k4q, ws_.k4v, ws_.k4x);
+  s.q += (h / 6.0) * (ws_.k1q + 2.0 * ws_.k2q + 2.0 * ws_.k3q + ws_.k4q);
+  s.v += (h / 6.0) * (ws_.k1v + 2.0 * ws_.k2v + 2.0 * ws_.k3v + ws_.k4v);
+  s.xd += (h / 6.0) * (ws_.k1x + 2.0 * ws_.k2x + 2.0 * ws_.k3x + ws_.k4x);
+}
+
+bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
+  const Model& m = model_;
+  const OptionsDef& op = m.scene.options;
+  const int nd = 2 * m.n;
+  ForceAt(tau_ + h, ws_.F1);
+  ForceOut out;
+  out.f = &ws_.f;
+  out.xd_new = &ws_.xd_new;
+  out.jac = &ws_.jx;
+  out.h = h;
+  out.implicit = true;
+  out.seg_mode = &ws_.seg_mode;
+  out.stick_mode = &ws_.stick_mode;
+  out.band = op.contact_band;
+  // Residual r(v) = M (v - v_n) - h f(q_n + h v, v) and its Jacobian at the iterate vk.
+  auto eval = [&](const Vec& v, Vec& r) {
+    ws_.qk = s.q + h * v;
+    std::copy(ws_.base.begin(), ws_.base.end(), ws_.jx.begin());
+    ComputeForces(m, ws_.qk, v, s.xd, ws_.F1, s.anchors, out);
+    ++res.force_evals;
+    for (int d = 0; d < nd; ++d) r[d] = m.mass[d] * (v[d] - s.v[d]) - h * ws_.f[d];
+    return r.norm();
+  };
+  ws_.vk = s.v;
+  out.freeze = false;
+  double rnorm = eval(ws_.vk, ws_.r);
+  ws_.jcur.swap(ws_.jx);  // J at vk
+  uint64_t cur_modes = out.modes, factored_modes = 0;
+  bool converged = false;
+  Csc& J = const_cast<Csc&>(m.jac);
+  auto factor = [&](std::vector<double>& values) {
+    J.x.swap(values);
+    bool ok = ws_.ldl.Factor(J);
+    J.x.swap(values);
+    ++res.factorizations;
+    return ok;
+  };
+  auto direction = [&]() {
+    for (int d = 0; d < nd; ++d) ws_.dv[d] = -ws_.r[d];
+    ws_.ldl.Solve(ws_.dv.data());
+    return ws_.dv.allFinite();
+  };
+  // Tries vk + alpha*dv; on a decrease of |r| keeps it in (v1, dv1, jx) and returns true.
+  double rn = 0.0;
+  auto trial = [&](double alpha) {
+    ws_.v1 = ws_.vk + alpha * ws_.dv;
+    rn = eval(ws_.v1, ws_.dv1);
+    return rn < (1.0 - 1e-4 * alpha) * rnorm;
+  };
+  for (int it = 0; it < op.newton_max_iter; ++it) {
+    ++res.newton_iters;
+    out.freeze = it + 1 >= op.newton_freeze;
+    // Modified Newton: the factor is reused while every non-smooth branch (contact,
+    // stick/slip, slider, stop) stays as it was when it was computed.
+    bool fresh = false;
+    if (it == 0 || cur_modes != factored_modes ||
+        (op.newton_refactor > 0 && it % op.newton_refactor == 0)) {
+      if (!factor(ws_.jcur)) return false;
+      factored_modes = cur_modes;
+      fresh = true;
+    }
+    if (!direction()) return false;
+    double step = h * ws_.dv.lpNorm<Eigen::Infinity>();
+    bool ok = trial(1.0);
+    if (!ok && !fresh) {  // stale factor: refactorise at vk and try again
+      if (!factor(ws_.jcur)) return false;
+      factored_modes = cur_modes;
+      if (!direction()) return false;
+      step = h * ws_.dv.lpNorm<Eigen::Infinity>();
+      ok = trial(1.0);
+    }
+    if (!ok && out.modes != cur_modes) {
+      // The full step crossed a branch (typically a particle landing): predict the branch
+      // set of the end point, i.e. step from vk with the Jacobian evaluated there.
+      ws_.jalt.swap(ws_.jx);
+      uint64_t alt_modes = out.modes;
+      if (!factor(ws_.jalt)) return false;
+      factored_modes = alt_modes;
+      if (!direction()) return false;
+      step = h * ws_.dv.lpNorm<Eigen::Infinity>();
+      ok = trial(1.0);
+    }
+    // Backtracking line search on |r| along the last direction.
+    double alpha = 1.0;
+    for (int ls = 0; !ok && ls < op.newton_linesearch; ++ls) {
+      alpha *= 0.5;
+      ok = trial(alpha);
+    }
+    if (!ok) {
+      ++res.newton_stalls;  // no decrease found: keep the smallest step tried
+    }
+    ws_.vk = ws_.v1;
+    ws_.r = ws_.dv1;
+    ws_.jcur.swap(ws_.jx);
+    cur_modes = out.modes;
+    rnorm = rn;
+    // Converged when the full Newton correction moves no particle by more than newton_tol.
+    if (ok && step <= op.newton_tol) {
+      converged = true;
+      break;
+    }
+  }
+  s.v = ws_.vk;
+  s.q += h * s.v;
+  // xd_new holds the dashpot lengths of the last evaluation, i.e. of the accepted state.
+  s.xd = ws_.xd_new;
+  return converged;
+}
+
+double Simulator::ExplicitLimit() const {
+  // Per particle: 2 / (omega + damping rate), a bound for explicit stability (Gershgorin-like).
+  const Model& m = model_;
+  std::vector<double> K(m.n, 0.0), C(m.n, 0.0);
+  for (const Spring& sp : m.springs) {
+    K[sp.i] += m.k_stretch, K[sp.j] += m.k_stretch;
+    C[sp.i] += m.b_stretch, C[sp.j] += m.b_stretch;
+  }
+  for (const Bend& b : m.bends) {
+    double l = m.springs[0].rest;
+    double kb = m.k_bend / (l * l), cb = m.b_bend / (l * l);
+    K[b.i] += kb, K[b.k] += kb, K[b.j] += 4 * kb;
+    C[b.i] += cb, C[b.k] += cb, C[b.j] += 4 * cb;
+  }
+  for (const CoilSeg& sg : m.segs) {
+    K[sg.i] += m.cp.k, K[sg.j] += m.cp.k;
+    C[sg.i] += m.cp.b, C[sg.j] += m.cp.b;
+  }
+  const TerrainDef& td = m.terrain.def();
+  for (int p = 0; p < m.n_shell; ++p) {
+    K[p] += td.k + td.k_tangent;
+    C[p] += td.b + td.b_tangent;
+  }
+  double lim = 1e9;
+  for (int p = 0; p < m.n; ++p) {
+    double mp = m.mass[2 * p];
+    lim = std::min(lim, 2.0 / (std::sqrt(K[p] / mp) + C[p] / mp));
+  }
+  return lim;
+}
+
+}  // namespace smatwin

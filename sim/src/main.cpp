@@ -1,0 +1,248 @@
+// smatwin: command line of the twin (run a scene, run a perturbed ensemble, print JSON).
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "npy.hpp"
+#include "scene.hpp"
+#include "sim.hpp"
+
+#ifndef SMATWIN_TABLES_DIR
+#define SMATWIN_TABLES_DIR ""
+#endif
+
+using namespace smatwin;
+
+namespace {
+
+const char* kUsage =
+    "usage: smatwin run SCENE.toml [options]\n"
+    "       smatwin ensemble SCENE.toml [options] [--n N] [--spread-angle \"0.5 deg\"]\n"
+    "                                   [--spread-start \"20 ms\"]\n"
+    "       smatwin check SCENE.toml [options]   (read and compile only)\n"
+    "options:\n"
+    "  --json                 print one JSON object (default for run/ensemble)\n"
+    "  --traj FILE.npy        write the trajectory: float64 (frames, 1 + 2*particles),\n"
+    "                         columns t, x0, y0, x1, y1, ... in s and m\n"
+    "  --table FILE           compiled v1 table instead of drive.table\n"
+    "  --tables DIR           where drive.table is looked up (default: the build's tables)\n"
+    "  --pattern NAME         pattern to play\n"
+    "  --duration \"10 s\"      simulated time after the settle\n"
+    "  --dt \"2 ms\"            time step\n"
+    "  --integrator NAME      symplectic_euler | rk4 | implicit_euler\n"
+    "  --fidelity NAME        full | pwm_average | lumped\n"
+    "  --set 'key = value'    any scene key, TOML syntax (repeatable)\n";
+
+std::string JsonStr(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\')
+      o += '\\', o += c;
+    else if (c == '\n')
+      o += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20)
+      o += ' ';
+    else
+      o += c;
+  }
+  return o + "\"";
+}
+
+std::string Num(double x) {
+  if (!std::isfinite(x)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.9g", x);
+  return b;
+}
+
+std::string Arr(const std::vector<double>& v, double scale = 1.0) {
+  std::string o = "[";
+  for (size_t i = 0; i < v.size(); ++i) o += (i ? ", " : "") + Num(v[i] * scale);
+  return o + "]";
+}
+
+std::string ResultJson(const SceneDef& sc, const Simulator& sim, const RunResult& r) {
+  std::ostringstream o;
+  auto metric = [&](double x) { return r.valid ? Num(x) : std::string("null"); };
+  o << "{\"scene\": " << JsonStr(sc.name.empty() ? sc.path : sc.name)
+    << ", \"table\": " << JsonStr(sim.table_path())
+    << ", \"pattern\": " << JsonStr(sc.drive.pattern);
+  char crc[16];
+  std::snprintf(crc, sizeof crc, "0x%08X", r.table_crc);
+  o << ", \"table_crc\": \"" << crc << "\"";
+  o << ", \"integrator\": \"" << IntegratorName(sc.options.integrator)
+    << "\", \"dt_s\": " << Num(sc.options.dt) << ", \"fidelity\": \""
+    << FidelityName(sc.options.fidelity) << "\"";
+  o << ", \"valid\": " << (r.valid ? "true" : "false");
+  o << ", \"distance_mm\": " << metric(r.distance_mm) << ", \"climb_mm\": " << metric(r.climb_mm)
+    << ", \"rise_mm\": " << metric(r.rise_mm)
+    << ", \"jump_height_mm\": " << metric(r.jump_height_mm)
+    << ", \"clearance_mm\": " << metric(r.clearance_mm);
+  o << ", \"sim_s\": " << Num(r.sim_s) << ", \"wall_s\": " << Num(r.wall_s)
+    << ", \"steps\": " << r.steps << ", \"newton_iters\": " << r.newton_iters
+    << ", \"force_evals\": " << r.force_evals << ", \"factorizations\": " << r.factorizations;
+  o << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
+    << ", \"chord\": " << (r.chord ? "true" : "false")
+    << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
+    << ", \"max_coil_force_mN\": " << Num(r.max_coil_force_mN);
+  o << ", \"com_start_mm\": [" << Num(1e3 * r.com_start[0]) << ", " << Num(1e3 * r.com_start[1])
+    << "], \"com_end_mm\": [" << Num(1e3 * r.com_end[0]) << ", " << Num(1e3 * r.com_end[1]) << "]";
+  o << ", \"coil_length_mm\": " << Arr(r.coil_len_end, 1e3)
+    << ", \"coil_natural_mm\": " << Arr(r.coil_len_natural, 1e3);
+  std::vector<double> t, ek, eg, ee, et;
+  for (const EnergySample& e : r.energy) {
+    t.push_back(e.t);
+    ek.push_back(e.kinetic);
+    eg.push_back(e.gravity);
+    ee.push_back(e.elastic);
+    et.push_back(e.kinetic + e.gravity + e.elastic);
+  }
+  o << ", \"energy\": {\"t_s\": " << Arr(t) << ", \"kinetic_mJ\": " << Arr(ek, 1e3)
+    << ", \"gravity_mJ\": " << Arr(eg, 1e3) << ", \"elastic_mJ\": " << Arr(ee, 1e3)
+    << ", \"total_mJ\": " << Arr(et, 1e3) << "}";
+  o << ", \"warnings\": [";
+  for (size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << JsonStr(r.warnings[i]);
+  o << "]}";
+  return o.str();
+}
+
+struct Args {
+  std::string cmd, scene, traj, table, tables = SMATWIN_TABLES_DIR;
+  std::vector<std::string> sets;
+  int n = 8;
+  std::string spread_angle = "0.5 deg", spread_start = "20 ms";
+};
+
+double Quantity(const std::string& flag, const std::string& v, const std::string& dim) {
+  bool ok = false;
+  double x = ParseQuantity(v, dim, &ok);
+  if (!ok)
+    throw std::runtime_error(flag + ": expected a quantity like \"" +
+                             (dim == "time" ? std::string("2 ms") : std::string("0.5 deg")) +
+                             "\", got \"" + v + "\"");
+  return x;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    Args a;
+    if (argc < 3) {
+      std::fputs(kUsage, stderr);
+      return 2;
+    }
+    a.cmd = argv[1];
+    a.scene = argv[2];
+    for (int i = 3; i < argc; ++i) {
+      std::string f = argv[i];
+      auto val = [&]() -> std::string {
+        if (i + 1 >= argc) throw std::runtime_error(f + ": missing value");
+        return argv[++i];
+      };
+      if (f == "--json")
+        continue;
+      else if (f == "--traj")
+        a.traj = val();
+      else if (f == "--table")
+        a.table = val();
+      else if (f == "--tables")
+        a.tables = val();
+      else if (f == "--pattern")
+        a.sets.push_back("drive.pattern = \"" + val() + "\"");
+      else if (f == "--duration")
+        a.sets.push_back("drive.duration = \"" + val() + "\"");
+      else if (f == "--dt")
+        a.sets.push_back("options.dt = \"" + val() + "\"");
+      else if (f == "--integrator")
+        a.sets.push_back("options.integrator = \"" + val() + "\"");
+      else if (f == "--fidelity")
+        a.sets.push_back("options.fidelity = \"" + val() + "\"");
+      else if (f == "--set")
+        a.sets.push_back(val());
+      else if (f == "--n")
+        a.n = std::atoi(val().c_str());
+      else if (f == "--spread-angle")
+        a.spread_angle = val();
+      else if (f == "--spread-start")
+        a.spread_start = val();
+      else
+        throw std::runtime_error("unknown option " + f + "\n" + kUsage);
+    }
+    SceneDef sc = LoadScene(a.scene, a.sets);
+    if (!a.table.empty()) sc.drive.table = a.table;
+    if (a.cmd == "check") {
+      Simulator sim(sc, a.tables);
+      const Model& m = sim.model();
+      std::printf(
+          "{\"scene\": %s, \"table\": %s, \"particles\": %d, \"segments\": %zu, "
+          "\"coils\": %zu, \"chord\": %s, \"nnz_jacobian\": %zu}\n",
+          JsonStr(a.scene).c_str(), JsonStr(sim.table_path()).c_str(), m.n, m.segs.size(),
+          m.coils.size(), m.has_chord ? "true" : "false", m.jac.x.size());
+      return 0;
+    }
+    if (a.cmd == "run") {
+      Simulator sim(sc, a.tables);
+      RunResult r = sim.Run(!a.traj.empty());
+      if (!a.traj.empty())
+        WriteNpy(a.traj, r.traj, static_cast<int>(r.traj.size() / r.traj_cols), r.traj_cols);
+      std::printf("%s\n", ResultJson(sc, sim, r).c_str());
+      return 0;
+    }
+    if (a.cmd == "ensemble") {
+      // Perturbed starts: ring angle and settle time spread evenly over +-spread.
+      double da = Quantity("--spread-angle", a.spread_angle, "angle");
+      double dt0 = Quantity("--spread-start", a.spread_start, "time");
+      std::vector<double> d, jh;
+      std::string runs = "[";
+      int invalid = 0;
+      double wall = 0;
+      for (int k = 0; k < a.n; ++k) {
+        double u = a.n > 1 ? 2.0 * k / (a.n - 1) - 1.0 : 0.0;
+        double w = a.n > 1 ? 2.0 * ((k * 7) % a.n) / (a.n - 1) - 1.0 : 0.0;
+        SceneDef s2 = sc;
+        s2.init.angle += u * da;
+        s2.drive.settle += 0.5 * (w + 1.0) * dt0;
+        Simulator sim(s2, a.tables);
+        RunResult r = sim.Run(false);
+        wall += r.wall_s;
+        if (!r.valid)
+          ++invalid;
+        else
+          d.push_back(r.distance_mm), jh.push_back(r.jump_height_mm);
+        runs += std::string(k ? ", " : "") + "{\"angle_deg\": " + Num(s2.init.angle * 180 / M_PI) +
+                ", \"settle_s\": " + Num(s2.drive.settle) +
+                ", \"distance_mm\": " + (r.valid ? Num(r.distance_mm) : "null") +
+                ", \"jump_height_mm\": " + (r.valid ? Num(r.jump_height_mm) : "null") + "}";
+      }
+      runs += "]";
+      auto stats = [](const std::vector<double>& v) {
+        if (v.empty()) return std::string("null");
+        double mean = 0, mn = 1e300, mx = -1e300;
+        for (double x : v) mean += x, mn = std::min(mn, x), mx = std::max(mx, x);
+        mean /= v.size();
+        double var = 0;
+        for (double x : v) var += (x - mean) * (x - mean);
+        double sd = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
+        return "{\"mean\": " + Num(mean) + ", \"std\": " + Num(sd) + ", \"min\": " + Num(mn) +
+               ", \"max\": " + Num(mx) + "}";
+      };
+      std::printf(
+          "{\"scene\": %s, \"n\": %d, \"invalid\": %d, \"wall_s\": %s, "
+          "\"distance_mm\": %s, \"jump_height_mm\": %s, \"runs\": %s}\n",
+          JsonStr(a.scene).c_str(), a.n, invalid, Num(wall).c_str(), stats(d).c_str(),
+          stats(jh).c_str(), runs.c_str());
+      return 0;
+    }
+    std::fputs(kUsage, stderr);
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "smatwin: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,130 @@
+// Scene definition: the plain-data description a scene file is read into (SI units inside).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace smatwin {
+
+// Rubber or spring-steel shell: a closed chain of particles on a circle (paper section 3.1).
+struct ShellDef {
+  int particles = 32;        // count, P0 at the bottom, counter-clockwise
+  double radius = 0.020;     // m
+  double mass = 2.5e-3;      // kg, whole shell (0.078 g per particle)
+  double k_stretch = 500.0;  // N/m, Voigt spring between neighbours
+  double b_stretch = 0.1;    // N*s/m, Voigt dashpot between neighbours
+  double k_bend = 0.0015;    // N*m/rad, E = 1/2 k_bend (theta - theta_rest)^2 at each joint
+  double b_bend = 0.0;       // N*m*s/rad, bending loss (not in the paper; option, default off)
+};
+
+// How a cold coil's dashpot behaves under tension (model-notes section 3.3).
+enum class ColdSlider { kHold, kFree };
+
+// SMA coils (three-element model with slider, eq. 1-5), identical for all coils.
+struct CoilDef {
+  int segments = 3;  // three-element segments per coil (4 particles: shell, 2 inner, centre)
+  double inner_mass = 0.05e-3;   // kg per inner particle
+  double centre_mass = 0.3e-3;   // kg, the shared centre particle
+  double k = 50.0;               // N/m per segment, Voigt spring
+  double b = 0.1;                // N*s/m per segment, Voigt dashpot
+  double c = 10.0;               // N*s/m per segment, series dashpot
+  double slider_limit = 0.0625;  // N, B of eq. (4): 62.5 mN reading (62.5 N is the literal one)
+  double max_contraction = 0.5;  // fraction of a segment's length held by the series dashpot
+  bool contraction_stop = true;  // series dashpot length >= 0 (x_v^init sets max contraction)
+  bool extension_stop = true;    // series dashpot length <= its natural length
+  ColdSlider cold_slider = ColdSlider::kFree;  // cold coil re-extends under any tension
+  double d_on = 0.150;                         // N/s, eq. (5) contraction force rate
+  double d_off = 0.150;                        // N/s, eq. (5) relaxation force rate
+  double f_max = 0.150;                        // N, eq. (5) maximum active force
+  std::string labels = "ABCDEFGH";             // spoke coils, label i attaches at P(i*particles/8)
+  std::string chord = "auto";  // coil I between the shell ends of B and H: auto|on|off
+};
+
+// Terrain: a base slope plus an optional piecewise-linear height profile on top.
+enum class TerrainKind { kFlat, kSlope, kStep, kRough };
+struct TerrainDef {
+  TerrainKind kind = TerrainKind::kFlat;
+  double slope = 0.0;           // rad, rising toward +x
+  double step_x = 0.030;        // m, x of the step edge (step terrain)
+  double step_height = 0.005;   // m
+  double step_width = 0.001;    // m, horizontal extent of the step face (a steep ramp)
+  std::vector<double> profile;  // m, heights at x = profile_x0 + i * profile_dx (rough)
+  double profile_x0 = -0.05;    // m
+  double profile_dx = 0.005;    // m
+  double k = 1000.0;            // N/m, Voigt normal spring (k_terrain)
+  double b = 1.0;               // N*s/m, Voigt normal dashpot (b_terrain)
+  double mu_static = 0.5;
+  double mu_kinetic = 0.3;
+  double k_tangent = 1000.0;  // N/m, stick spring to the contact anchor
+  double b_tangent = 1.0;     // N*s/m, stick dashpot
+  double smooth = 1e-5;       // m, C1 onset of the normal force (0: the paper's kink)
+};
+
+// The table and pattern to play, and when.
+struct DriveDef {
+  std::string table;    // path of a compiled v1 table (.bin), relative to the scene or tables dir
+  std::string pattern;  // pattern name in the table
+  double settle = 0.2;  // s, time to settle on the ground before the pattern starts
+  double duration = 10.0;  // s, simulated time from pattern start (metrics window)
+};
+
+enum class Integrator { kSymplecticEuler, kRk4, kImplicitEuler };
+// full: everything; pwm_average: PWM replaced by its mean force rate per period;
+// lumped: massless inner coil particles (one element per coil, internal state kept).
+enum class Fidelity { kFull, kPwmAverage, kLumped };
+
+struct OptionsDef {
+  Integrator integrator = Integrator::kImplicitEuler;
+  double dt = 2e-3;          // s
+  double newton_tol = 1e-7;  // m, largest position correction h*|dv| accepted as converged
+  int newton_max_iter = 10;
+  int newton_linesearch = 4;  // at most this many step halvings per Newton iteration
+  int newton_freeze = 6;      // from this iteration on, non-smooth branches are frozen
+  double contact_band = 0.0;  // m, contact Jacobian band above the ground
+  bool exact_hessian = true;  // false: Gauss-Newton bending, tension-only geometric stiffness
+  int newton_refactor = 0;    // refactorise every N iterations (0: first iteration only)
+  Fidelity fidelity = Fidelity::kFull;
+  double gravity = 9.81;  // m/s^2, along -y
+  bool friction = true;
+  bool guard = true;               // apply the board's run-time guard (sma_limits) to the player
+  double max_penetration = 0.005;  // m, deeper contact is reported
+  double max_speed = 20.0;         // m/s, faster particles mean numerical blow-up: stop
+  double traj_interval = 0.01;     // s, trajectory sampling
+};
+
+// Initial placement and perturbations (for ensembles).
+struct InitDef {
+  double x = 0.0;      // m, centre x
+  double angle = 0.0;  // rad, ring rotation (positive: counter-clockwise)
+  double lift = 0.0;   // m, gap between the lowest particle and the ground
+};
+
+struct SceneDef {
+  std::string name;
+  std::string path;  // where it was read from (tables are resolved next to it)
+  ShellDef shell;
+  CoilDef coils;
+  TerrainDef terrain;
+  DriveDef drive;
+  OptionsDef options;
+  InitDef init;
+};
+
+// Read a scene file (strict: unknown keys, wrong units and bad values are errors that name
+// the file, line and key path). Throws std::runtime_error.
+SceneDef LoadScene(const std::string& path);
+SceneDef ParseScene(const std::string& text, const std::string& path,
+                    const std::vector<std::string>& overrides = {});
+// Overrides are TOML lines "table.key = value" applied on top of the file (replacing keys).
+SceneDef LoadScene(const std::string& path, const std::vector<std::string>& overrides);
+
+// "1 ms" -> seconds and friends. `dim` is one of the names in units.cpp; throws with a
+// message naming the expected form.
+double ParseQuantity(const std::string& text, const std::string& dim, bool* ok);
+
+const char* IntegratorName(Integrator i);
+const char* FidelityName(Fidelity f);
+bool ParseIntegrator(const std::string& s, Integrator* out);
+bool ParseFidelity(const std::string& s, Fidelity* out);
+
+}  // namespace smatwin

@@ -1,0 +1,339 @@
+// Scene reader: maps the TOML subset onto SceneDef, checking units, ranges and unknown keys.
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "scene.hpp"
+#include "toml.hpp"
+
+namespace smatwin {
+namespace {
+
+struct Unit {
+  const char* dim;
+  const char* name;
+  double scale;
+};
+
+// Accepted units per dimension; the first of each dimension is the SI one.
+const Unit kUnits[] = {
+    {"length", "m", 1.0},       {"length", "mm", 1e-3},
+    {"length", "cm", 1e-2},     {"length", "um", 1e-6},
+    {"time", "s", 1.0},         {"time", "ms", 1e-3},
+    {"time", "us", 1e-6},       {"mass", "kg", 1.0},
+    {"mass", "g", 1e-3},        {"mass", "mg", 1e-6},
+    {"force", "N", 1.0},        {"force", "mN", 1e-3},
+    {"force_rate", "N/s", 1.0}, {"force_rate", "mN/s", 1e-3},
+    {"stiffness", "N/m", 1.0},  {"stiffness", "mN/mm", 1.0},
+    {"damping", "N*s/m", 1.0},  {"bend", "N*m/rad", 1.0},
+    {"bend", "mN*m/rad", 1e-3}, {"bend_damping", "N*m*s/rad", 1.0},
+    {"angle", "rad", 1.0},      {"angle", "deg", M_PI / 180.0},
+    {"accel", "m/s^2", 1.0},    {"velocity", "m/s", 1.0},
+    {"velocity", "mm/s", 1e-3},
+};
+
+const char* Example(const std::string& dim) {
+  if (dim == "length") return "\"20 mm\"";
+  if (dim == "time") return "a duration like \"1 ms\"";
+  if (dim == "mass") return "\"0.078 g\"";
+  if (dim == "force") return "\"150 mN\"";
+  if (dim == "force_rate") return "\"150 mN/s\"";
+  if (dim == "stiffness") return "\"500 N/m\"";
+  if (dim == "damping") return "\"0.1 N*s/m\"";
+  if (dim == "bend") return "\"0.0015 N*m/rad\"";
+  if (dim == "bend_damping") return "\"1e-6 N*m*s/rad\"";
+  if (dim == "angle") return "\"20 deg\"";
+  if (dim == "accel") return "\"9.81 m/s^2\"";
+  if (dim == "velocity") return "\"1e-6 m/s\"";
+  return "a quantity";
+}
+
+class SceneReader {
+ public:
+  SceneReader(const TomlDoc& doc) : doc_(doc) {}
+
+  [[noreturn]] void Fail(const std::string& key, const std::string& msg) const {
+    auto it = doc_.values.find(key);
+    int line = it == doc_.values.end() ? 0 : it->second.line;
+    throw std::runtime_error(doc_.file + ":" + std::to_string(line) + ": " + key + ": " + msg);
+  }
+
+  const TomlValue* Get(const std::string& key) {
+    auto it = doc_.values.find(key);
+    if (it == doc_.values.end()) return nullptr;
+    used_.insert(key);
+    return &it->second;
+  }
+
+  void Quantity(const std::string& key, const std::string& dim, double* out, double lo = -1e300,
+                double hi = 1e300) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    std::string expect = std::string("expected ") + Example(dim);
+    if (v->kind != TomlValue::Kind::kString) Fail(key, expect);
+    bool ok = false;
+    double x = ParseQuantity(v->str, dim, &ok);
+    if (!ok) Fail(key, expect + ", got \"" + v->str + "\"");
+    if (!(x >= lo && x <= hi)) Fail(key, "value \"" + v->str + "\" is out of range");
+    *out = x;
+  }
+  void Number(const std::string& key, double* out, double lo, double hi) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kNumber) Fail(key, "expected a plain number");
+    if (!(v->num >= lo && v->num <= hi))
+      Fail(key, "value " + std::to_string(v->num) + " is out of range [" + std::to_string(lo) +
+                    ", " + std::to_string(hi) + "]");
+    *out = v->num;
+  }
+  void Integer(const std::string& key, int* out, int lo, int hi) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kNumber || !v->is_integer) Fail(key, "expected an integer");
+    if (v->num < lo || v->num > hi)
+      Fail(key, "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
+    *out = static_cast<int>(v->num);
+  }
+  void Bool(const std::string& key, bool* out) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kBool) Fail(key, "expected true or false");
+    *out = v->boolean;
+  }
+  bool String(const std::string& key, std::string* out) {
+    const TomlValue* v = Get(key);
+    if (!v) return false;
+    if (v->kind != TomlValue::Kind::kString) Fail(key, "expected a string");
+    *out = v->str;
+    return true;
+  }
+  void QuantityArray(const std::string& key, const std::string& dim, std::vector<double>* out) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kArray) Fail(key, "expected an array of quantities");
+    out->clear();
+    for (size_t i = 0; i < v->items.size(); ++i) {
+      const TomlValue& it = v->items[i];
+      bool ok = false;
+      double x = it.kind == TomlValue::Kind::kString ? ParseQuantity(it.str, dim, &ok) : 0.0;
+      if (!ok) Fail(key, "item " + std::to_string(i) + ": expected " + Example(dim));
+      out->push_back(x);
+    }
+  }
+  void CheckAllUsed() const {
+    static const std::set<std::string> kTables = {"scene", "shell",   "coils", "terrain",
+                                                  "drive", "options", "init"};
+    for (const auto& t : doc_.tables) {
+      if (!kTables.count(t)) throw std::runtime_error(doc_.file + ": unknown table [" + t + "]");
+    }
+    for (const auto& kv : doc_.values) {
+      if (!used_.count(kv.first)) Fail(kv.first, "unknown key");
+    }
+  }
+
+ private:
+  const TomlDoc& doc_;
+  std::set<std::string> used_;
+};
+
+}  // namespace
+
+double ParseQuantity(const std::string& text, const std::string& dim, bool* ok) {
+  *ok = false;
+  const char* s = text.c_str();
+  char* end = nullptr;
+  double x = std::strtod(s, &end);
+  if (end == s || !std::isfinite(x)) return 0.0;
+  std::string unit(end);
+  size_t a = unit.find_first_not_of(' ');
+  if (a == std::string::npos) return 0.0;  // a unit is always required
+  if (a != 1) return 0.0;                  // exactly one space between number and unit
+  unit = unit.substr(a);
+  for (const Unit& u : kUnits) {
+    if (dim == u.dim && unit == u.name) {
+      *ok = true;
+      return x * u.scale;
+    }
+  }
+  return 0.0;
+}
+
+const char* IntegratorName(Integrator i) {
+  switch (i) {
+    case Integrator::kSymplecticEuler:
+      return "symplectic_euler";
+    case Integrator::kRk4:
+      return "rk4";
+    case Integrator::kImplicitEuler:
+      return "implicit_euler";
+  }
+  return "?";
+}
+const char* FidelityName(Fidelity f) {
+  switch (f) {
+    case Fidelity::kFull:
+      return "full";
+    case Fidelity::kPwmAverage:
+      return "pwm_average";
+    case Fidelity::kLumped:
+      return "lumped";
+  }
+  return "?";
+}
+bool ParseIntegrator(const std::string& s, Integrator* out) {
+  for (Integrator i : {Integrator::kSymplecticEuler, Integrator::kRk4, Integrator::kImplicitEuler})
+    if (s == IntegratorName(i)) return *out = i, true;
+  return false;
+}
+bool ParseFidelity(const std::string& s, Fidelity* out) {
+  for (Fidelity f : {Fidelity::kFull, Fidelity::kPwmAverage, Fidelity::kLumped})
+    if (s == FidelityName(f)) return *out = f, true;
+  return false;
+}
+
+SceneDef ParseScene(const std::string& text, const std::string& path,
+                    const std::vector<std::string>& overrides) {
+  TomlDoc doc = ParseToml(text, path);
+  for (const std::string& o : overrides) {
+    TomlDoc od = ParseToml(o + "\n", "--set " + o);
+    for (auto& kv : od.values) {
+      std::string table = kv.first.substr(0, kv.first.find('.'));
+      bool known = false;
+      for (const auto& t : doc.tables) known = known || t == table;
+      if (!known) doc.tables.push_back(table);
+      doc.values[kv.first] = kv.second;
+    }
+  }
+  SceneReader r(doc);
+  SceneDef sc;
+  sc.path = path;
+  r.String("scene.name", &sc.name);
+
+  ShellDef& sh = sc.shell;
+  r.Integer("shell.particles", &sh.particles, 8, 256);
+  if (sh.particles % 8 != 0) r.Fail("shell.particles", "must be a multiple of 8 (coil pitch)");
+  r.Quantity("shell.radius", "length", &sh.radius, 1e-3, 1.0);
+  r.Quantity("shell.mass", "mass", &sh.mass, 1e-6, 1.0);
+  r.Quantity("shell.k_stretch", "stiffness", &sh.k_stretch, 0.0, 1e7);
+  r.Quantity("shell.b_stretch", "damping", &sh.b_stretch, 0.0, 1e4);
+  r.Quantity("shell.k_bend", "bend", &sh.k_bend, 0.0, 10.0);
+  r.Quantity("shell.b_bend", "bend_damping", &sh.b_bend, 0.0, 10.0);
+
+  CoilDef& co = sc.coils;
+  r.Integer("coils.segments", &co.segments, 1, 8);
+  r.Quantity("coils.inner_mass", "mass", &co.inner_mass, 1e-7, 1.0);
+  r.Quantity("coils.centre_mass", "mass", &co.centre_mass, 1e-7, 1.0);
+  r.Quantity("coils.k", "stiffness", &co.k, 1e-6, 1e7);
+  r.Quantity("coils.b", "damping", &co.b, 0.0, 1e4);
+  r.Quantity("coils.c", "damping", &co.c, 1e-6, 1e6);
+  r.Quantity("coils.slider_limit", "force", &co.slider_limit, 0.0, 1e6);
+  r.Number("coils.max_contraction", &co.max_contraction, 0.0, 0.95);
+  r.Bool("coils.contraction_stop", &co.contraction_stop);
+  r.Bool("coils.extension_stop", &co.extension_stop);
+  std::string cs;
+  if (r.String("coils.cold_slider", &cs)) {
+    if (cs == "free")
+      co.cold_slider = ColdSlider::kFree;
+    else if (cs == "hold")
+      co.cold_slider = ColdSlider::kHold;
+    else
+      r.Fail("coils.cold_slider", "expected \"free\" or \"hold\", got \"" + cs + "\"");
+  }
+  r.Quantity("coils.d_on", "force_rate", &co.d_on, 0.0, 1e3);
+  r.Quantity("coils.d_off", "force_rate", &co.d_off, 0.0, 1e3);
+  r.Quantity("coils.f_max", "force", &co.f_max, 0.0, 1e3);
+  if (r.String("coils.labels", &co.labels)) {
+    if (co.labels.size() != 8) r.Fail("coils.labels", "expected 8 labels, e.g. \"ABCDEFGH\"");
+  }
+  if (r.String("coils.chord", &co.chord) && co.chord != "auto" && co.chord != "on" &&
+      co.chord != "off")
+    r.Fail("coils.chord", "expected \"auto\", \"on\" or \"off\"");
+
+  TerrainDef& te = sc.terrain;
+  std::string kind;
+  if (r.String("terrain.kind", &kind)) {
+    if (kind == "flat")
+      te.kind = TerrainKind::kFlat;
+    else if (kind == "slope")
+      te.kind = TerrainKind::kSlope;
+    else if (kind == "step")
+      te.kind = TerrainKind::kStep;
+    else if (kind == "rough")
+      te.kind = TerrainKind::kRough;
+    else
+      r.Fail("terrain.kind", "expected flat, slope, step or rough, got \"" + kind + "\"");
+  }
+  r.Quantity("terrain.slope", "angle", &te.slope, -1.2, 1.2);
+  r.Quantity("terrain.step_x", "length", &te.step_x, -10.0, 10.0);
+  r.Quantity("terrain.step_height", "length", &te.step_height, -1.0, 1.0);
+  r.Quantity("terrain.step_width", "length", &te.step_width, 1e-5, 1.0);
+  r.QuantityArray("terrain.profile", "length", &te.profile);
+  r.Quantity("terrain.profile_x0", "length", &te.profile_x0, -10.0, 10.0);
+  r.Quantity("terrain.profile_dx", "length", &te.profile_dx, 1e-4, 1.0);
+  r.Quantity("terrain.k", "stiffness", &te.k, 1.0, 1e8);
+  r.Quantity("terrain.b", "damping", &te.b, 0.0, 1e5);
+  r.Number("terrain.mu_static", &te.mu_static, 0.0, 10.0);
+  r.Number("terrain.mu_kinetic", &te.mu_kinetic, 0.0, 10.0);
+  r.Quantity("terrain.k_tangent", "stiffness", &te.k_tangent, 1.0, 1e8);
+  r.Quantity("terrain.b_tangent", "damping", &te.b_tangent, 0.0, 1e5);
+  r.Quantity("terrain.smooth", "length", &te.smooth, 0.0, 1e-2);
+  if (te.mu_kinetic > te.mu_static)
+    r.Fail("terrain.mu_kinetic", "must not exceed terrain.mu_static");
+  if (te.kind == TerrainKind::kSlope && !doc.has("terrain.slope"))
+    r.Fail("terrain.kind", "slope terrain needs terrain.slope");
+  if (te.kind == TerrainKind::kRough && te.profile.size() < 2)
+    r.Fail("terrain.kind", "rough terrain needs terrain.profile with at least 2 heights");
+
+  DriveDef& dr = sc.drive;
+  if (!r.String("drive.table", &dr.table))
+    throw std::runtime_error(path + ": drive.table: missing (a compiled v1 table, .bin)");
+  if (!r.String("drive.pattern", &dr.pattern))
+    throw std::runtime_error(path + ": drive.pattern: missing (a pattern name in the table)");
+  r.Quantity("drive.settle", "time", &dr.settle, 0.0, 100.0);
+  r.Quantity("drive.duration", "time", &dr.duration, 1e-3, 1e5);
+
+  OptionsDef& op = sc.options;
+  std::string s;
+  if (r.String("options.integrator", &s) && !ParseIntegrator(s, &op.integrator))
+    r.Fail("options.integrator",
+           "expected \"symplectic_euler\", \"rk4\" or \"implicit_euler\", got \"" + s + "\"");
+  r.Quantity("options.dt", "time", &op.dt, 1e-8, 1.0);
+  r.Quantity("options.newton_tol", "length", &op.newton_tol, 1e-15, 1.0);
+  r.Integer("options.newton_max_iter", &op.newton_max_iter, 1, 100);
+  r.Integer("options.newton_refactor", &op.newton_refactor, 0, 100);
+  r.Bool("options.exact_hessian", &op.exact_hessian);
+  r.Integer("options.newton_freeze", &op.newton_freeze, 1, 100);
+  r.Integer("options.newton_linesearch", &op.newton_linesearch, 0, 30);
+  r.Quantity("options.contact_band", "length", &op.contact_band, 0.0, 0.1);
+  if (r.String("options.fidelity", &s) && !ParseFidelity(s, &op.fidelity))
+    r.Fail("options.fidelity",
+           "expected \"full\", \"pwm_average\" or \"lumped\", got \"" + s + "\"");
+  r.Quantity("options.gravity", "accel", &op.gravity, 0.0, 100.0);
+  r.Bool("options.friction", &op.friction);
+  r.Bool("options.guard", &op.guard);
+  r.Quantity("options.max_penetration", "length", &op.max_penetration, 1e-6, 1.0);
+  r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
+  r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
+
+  r.Quantity("init.x", "length", &sc.init.x, -10.0, 10.0);
+  r.Quantity("init.angle", "angle", &sc.init.angle, -7.0, 7.0);
+  r.Quantity("init.lift", "length", &sc.init.lift, 0.0, 1.0);
+
+  r.CheckAllUsed();
+  return sc;
+}
+
+SceneDef LoadScene(const std::string& path) { return LoadScene(path, {}); }
+
+SceneDef LoadScene(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error(path + ": cannot open scene file");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ParseScene(ss.str(), path, overrides);
+}
+
+}  // namespace smatwin

@@ -1,0 +1,76 @@
+// One run of a scene: drive, integrate, watch for numerical trouble, collect metrics.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "drive.hpp"
+#include "forces.hpp"
+#include "ldl.hpp"
+#include "model.hpp"
+
+namespace smatwin {
+
+struct EnergySample {
+  double t;                          // s since pattern start
+  double kinetic, gravity, elastic;  // J
+};
+
+struct RunResult {
+  bool valid = true;  // false: numerical trouble stopped the run; metrics are not results
+  std::vector<std::string> warnings;
+  double distance_mm = 0, climb_mm = 0, rise_mm = 0, jump_height_mm = 0, clearance_mm = 0;
+  double sim_s = 0, wall_s = 0;
+  long steps = 0, newton_iters = 0, factorizations = 0, force_evals = 0, newton_stalls = 0;
+  int particles = 0, dofs = 0, segments = 0, coils = 0;
+  bool chord = false;
+  double max_penetration_mm = 0;
+  double max_coil_force_mN = 0;
+  std::vector<EnergySample> energy;  // at the start of every pattern step and at the end
+  std::vector<double> traj;          // frames of (t, x0, y0, x1, y1, ...)
+  int traj_cols = 0;
+  double com_start[2] = {0, 0}, com_end[2] = {0, 0};
+  std::vector<double> xd_end;  // series dashpot lengths at the end (m)
+  std::vector<double> xd_natural;
+  std::vector<double> coil_len_end, coil_len_natural;  // m
+  uint32_t table_crc = 0;
+};
+
+// Scratch memory for the integrators, allocated once per run.
+struct Workspace {
+  Vec f, a, xd_rate, xd_new, vk, qk, r, dv, dv1, F, Fmid, F1;
+  Vec k1q, k2q, k3q, k4q, k1v, k2v, k3v, k4v, k1x, k2x, k3x, k4x, q1, v1, x1;
+  std::vector<uint8_t> seg_mode, stick_mode;
+  std::vector<double> jx, jcur, jalt, base;  // Jacobian values and the mass-only baseline
+  Ldl ldl;
+  bool analyzed = false;
+};
+
+class Simulator {
+ public:
+  // Resolves the table (next to the scene, then in tables_dir) and compiles the model.
+  Simulator(const SceneDef& scene, const std::string& tables_dir);
+  RunResult Run(bool record_traj);
+  const Model& model() const { return model_; }
+  std::string table_path() const { return table_path_; }
+
+ private:
+  // Active force of every coil at time tau into the current drive interval.
+  void ForceAt(double tau, Vec& out) const;
+  bool StepImplicit(State& s, double h, RunResult& res);
+  void StepSymplectic(State& s, double h);
+  void StepRk4(State& s, double h);
+  double ExplicitLimit() const;
+
+  SceneDef scene_;
+  std::string table_path_;
+  Drive drive_;
+  Model model_;
+  Workspace ws_;
+  Vec F0_, rate_;   // per coil, at the start of the current interval
+  double tau_ = 0;  // time into the current interval at the start of the step
+};
+
+std::string ResolveTable(const SceneDef& scene, const std::string& tables_dir);
+
+}  // namespace smatwin
