@@ -11,7 +11,7 @@ from smadrive.commands import load_commands
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="smadrive")
 def main() -> None:
-    """Tools for smadrive pattern tables: compile sources, check and show tables."""
+    """smadrive host tools: compile, check and show pattern tables; drive boards and the twin."""
 
 
 for _command in load_commands():

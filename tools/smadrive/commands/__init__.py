@@ -10,7 +10,18 @@ import click
 #: plot, sweep, ...), write smadrive/commands/<name>.py with a click command named `command`
 #: and add "<name>" here; cli.py needs no change.
 COMMAND_MODULES = ["check", "compile", "show"]
-COMMAND_MODULES += ["flash", "run", "stop", "clear", "record", "info", "plot", "simulate", "sweep", "demo"]
+COMMAND_MODULES += [
+    "flash",
+    "run",
+    "stop",
+    "clear",
+    "record",
+    "info",
+    "plot",
+    "simulate",
+    "sweep",
+    "demo",
+]
 
 
 def load_commands() -> list[click.Command]:
