@@ -78,22 +78,19 @@ void sma_fw_table_changed(sma_fw *fw, bool new_table) {
   if (fw->have_table) {
     sma_player_init(&fw->player, &fw->table);
     fw->period_ticks = fw->table.pwm_period_ticks;
-    if (new_table) {
+    if (!fw->guard_ready) {
+      sma_guard_reset(&fw->guard, &fw->table); /* first table since boot: coils at rest */
+      fw->guard_ready = true;
+    } else if (new_table) {
       /*
-       * The coils keep their heat and pending cooldowns across a table change: those are
-       * physical. Only the budget level is clamped to the new burst (its cap).
+       * The coils keep their heat, on-runs and pending cooldowns across a table change: those
+       * are physical. Only the budget level is clamped to the new type's burst (its cap).
        */
-      sma_guard g = fw->guard;
-      sma_guard_reset(&fw->guard, &fw->table);
       for (c = 0; c < fw->table.channel_count; c++) {
-        sma_chan_state *s = &fw->guard.ls.ch[c];
-        const sma_chan_state *o = &g.ls.ch[c];
-        s->on_run = o->on_run;
-        s->off_run = o->off_run;
-        s->need_cool = o->need_cool;
-        s->heat = o->heat;
-        s->thermal_hold = o->thermal_hold;
-        if (o->level < s->level) s->level = o->level;
+        sma_chan_state *st = &fw->guard.ls.ch[c];
+        const uint64_t cap =
+            (uint64_t)fw->table.coil_types[fw->table.channel_type[c]].budget_burst_ticks * 1000u;
+        if (st->level > cap) st->level = (uint32_t)cap;
       }
     }
   } else {
@@ -113,8 +110,6 @@ void sma_fw_init(sma_fw *fw, const sma_board *board, uint8_t reset_reason) {
   fw->next_fall = NO_FALL;
   fw->window = sma_fw_window();
   (void)sma_store_boot(&fw->store, &fw->table, board->channel_count, board->tick_us);
-  fw->have_table = fw->store.active != SMA_STORE_NONE;
-  if (fw->have_table) sma_guard_reset(&fw->guard, &fw->table);
   sma_fw_table_changed(fw, false);
   /* A watchdog reset means the loop hung: stay off until the host has looked and cleared. */
   if (reset_reason == HAL_RESET_WATCHDOG) {

@@ -16,9 +16,11 @@
  */
 
 /*
- * Ticks since reset, wrapping at 2^32 (4.97 days at 100 us). Callable from any context; a
- * 32-bit aligned read, so no critical section is needed on Cortex-M. Monotonic between
- * wraps. The core uses it in the main loop for timeouts (heartbeat, upload idle).
+ * Ticks since reset, wrapping at 2^32 (4.97 days at 100 us): the number of the last tick the
+ * port passed to sma_fw_tick(). Callable from any context; a 32-bit aligned read, so no
+ * critical section is needed on Cortex-M. The core keeps its own copy (sma_fw.now, used for
+ * heartbeat timeouts and timestamps) and checks that the numbers it gets are consecutive;
+ * ports use hal_ticks() for their own timeouts and diagnostics.
  */
 uint32_t hal_ticks(void);
 

@@ -130,6 +130,27 @@ static int host_events(host_event *out, int cap) {
   return n;
 }
 
+/* Upload a table over the protocol (begin, blocks of 256, end); returns END's status. */
+static uint8_t host_upload(sma_fw *fw, const uint8_t *t, uint32_t len, uint8_t *seq) {
+  uint8_t p[4 + SMA_BLOCK_MAX];
+  uint32_t off = 0;
+  const host_frame *f;
+  sma_put32(p, len);
+  sma_put32(p + 4, sma_get32(t + len - 4));
+  f = host_cmd(fw, SMA_MSG_UPLOAD_BEGIN, (*seq)++, p, 8);
+  if (f == NULL || f->p[0] != 0u) return f == NULL ? 0xFFu : f->p[0];
+  while (off < len) {
+    const uint32_t k = len - off > SMA_BLOCK_MAX ? SMA_BLOCK_MAX : len - off;
+    sma_put32(p, off);
+    memcpy(p + 4, t + off, k);
+    f = host_cmd(fw, SMA_MSG_UPLOAD_BLOCK, (*seq)++, p, 4 + k);
+    if (f == NULL || f->p[0] != 0u) return f == NULL ? 0xFFu : f->p[0];
+    off += k;
+  }
+  f = host_cmd(fw, SMA_MSG_UPLOAD_END, (*seq)++, NULL, 0);
+  return f == NULL ? 0xFFu : f->p[0];
+}
+
 /* Commit a table into the fake flash through the store, as an upload would. */
 static uint8_t host_install(const uint8_t *t, uint32_t len, uint8_t channels) {
   sma_store s;

@@ -236,6 +236,36 @@ static void a_hot_coil_is_held_until_it_cools_to_resume(void **state) {
   assert_true(g.ls.ch[0].heat <= 50000u);
 }
 
+/* Uploaded into an empty board the guard starts at rest; a later upload keeps the heat. */
+static void the_guard_starts_at_rest_and_keeps_heat_across_uploads(void **state) {
+  const uint8_t zero = 0;
+  uint8_t seq = 1;
+  uint32_t len, heat;
+  (void)state;
+  spec.types[0].budget_burst_ticks = 1000; /* a real budget: 1000 ticks, 20 % sustained */
+  spec.types[0].budget_sustain_pm = 200;
+  spec.types[0].heat_cool_q16 = 655;
+  spec.types[0].heat_gain_mk = 500;
+  spec.types[0].cooldown_base_ticks = 100;
+  spec.duty[0][0] = 200;
+  len = ts_build(&spec, bytes);
+  sma_fw_init(&fw, sma_board_by_channels(9), HAL_RESET_POWER_ON);
+  host_cmd(&fw, SMA_MSG_CONNECT, 0, NULL, 0);
+  assert_int_equal(host_upload(&fw, bytes, len, &seq), 0);
+  assert_int_equal(fw.guard.ls.ch[0].level, 1000u * 1000u); /* full budget, not empty */
+  assert_int_equal(fw.guard.ls.ch[0].off_run, SMA_COOL);
+  assert_int_equal(host_cmd(&fw, SMA_MSG_RUN, seq++, &zero, 1)->p[0], 0);
+  host_run_ticks(&fw, 1000);
+  assert_int_equal(fw.held_mask, 0);
+  host_cmd(&fw, SMA_MSG_STOP, seq++, NULL, 0);
+  heat = fw.guard.ls.ch[0].heat;
+  assert_true(heat > 0u);
+  spec.duty[0][0] = 150; /* another table: the coil is as warm as it was */
+  len = ts_build(&spec, bytes);
+  assert_int_equal(host_upload(&fw, bytes, len, &seq), 0);
+  assert_int_equal(fw.guard.ls.ch[0].heat, heat);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test_setup(a_mixed_pattern_run_that_breaks_cooldown_is_held, setup),
@@ -245,6 +275,7 @@ int main(void) {
       cmocka_unit_test_setup(more_channels_on_than_the_supply_allows_faults, setup),
       cmocka_unit_test_setup(an_exhausted_duty_budget_holds_the_coil, setup),
       cmocka_unit_test_setup(a_hot_coil_is_held_until_it_cools_to_resume, setup),
+      cmocka_unit_test_setup(the_guard_starts_at_rest_and_keeps_heat_across_uploads, setup),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

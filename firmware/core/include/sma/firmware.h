@@ -39,6 +39,7 @@ typedef struct {
   bool have_table;
   sma_player player;
   sma_guard guard;
+  bool guard_ready; /* guard state belongs to a table (reset at the first one since boot) */
   sma_fault fault;
   uint16_t hi[SMA_MAX_CHANNELS]; /* on-ticks of the current period (proposed duties before) */
   uint8_t fall_order[SMA_MAX_CHANNELS]; /* channels with 0 < hi < P, by ascending hi */
@@ -104,7 +105,9 @@ void sma_fw_send(sma_fw *fw, uint8_t type, uint8_t seq, uint16_t plen);
 /* Main-loop commands that change what the tick does (critical sections inside). */
 void sma_fw_stop(sma_fw *fw, uint8_t cause);
 void sma_fw_fault(sma_fw *fw, sma_fault_reason reason, int32_t channel);
-/* The active table changed (after an upload): rebind player and guard. */
+/* The active table changed (after an upload, new_table) or was found at boot: rebind player
+ * and guard. The guard starts from rest with the first table since boot and otherwise keeps
+ * each coil's state (heat, cooldown), clamping only the budget to the new burst. */
 void sma_fw_table_changed(sma_fw *fw, bool new_table);
 
 /* Window the board advertises: frames the host may have unacknowledged (firmware.c). */
