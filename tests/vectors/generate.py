@@ -374,6 +374,43 @@ def _max_steps():
     return tiny("\n" + "\n".join(out), types=quick)
 
 
+@valid(
+    "extremes",
+    "tick 10 ms (the largest), PWM period 65535 ticks (655.35 s), 8 coil types (the most), "
+    "0.1 % duty (one tick per period)",
+)
+def _extremes():
+    types = "".join(
+        thermal_type(
+            f"K{i}",
+            f"{600 + 100 * i} s",
+            f"{i + 1} mW",
+            "100 K/W",
+            "1 K",
+            "0.5 K",
+            burst="40000 s",
+            max_on="1310.7 s",
+            cooldown="655.35 s",
+            ratio=i / 4,
+        )
+        for i in range(8)
+    )
+    coils = "\n".join(f'C{i} = {{ channel = {i}, type = "K{i}" }}' for i in range(8))
+    return tiny(
+        """
+[patterns.slowest]
+repeat = 2
+steps = [ { on = ["C0", "C7"], duration = "655.35 s", duty = { C0 = "0.1 %" } },
+          { on = [], duration = "1966.05 s" } ]
+""",
+        types=types,
+        coils=coils,
+        channels=8,
+        tick="10 ms",
+        pwm="655.35 s",
+    )
+
+
 def cap_source(off_ticks: int) -> str:
     """X on 1000 one-tick periods, then off: one repetition of 1000 + off_ticks periods."""
     t = thermal_type("T1", "1 ms", "0.1 W", "100 K/W", "20 K", "5 K", burst="400 s")
