@@ -46,78 +46,11 @@ static void note_reset(hal_reset_reason_t r) { reset_note = RESET_MAGIC | (uint3
 
 hal_reset_reason_t hal_reset_reason(void) { return reset_reason; }
 
-/* ---------------------------------------------------------------- PWM outputs */
-
-static volatile uint32_t pwm_levels;
-static uint32_t pwm_off_at[SMA_MAX_CHANNELS]; /* tick at which a high channel falls */
-static uint32_t pwm_mask;                     /* channels configured by hal_pwm_init */
-static bool pwm_renewed;                      /* hal_pwm_period() ran in this tick */
-
-static void pins_write(uint32_t levels) {
-  GPIO_DATAOUT(MPS2_GPIO0) = levels & 0xFFFFu;
-  GPIO_DATAOUT(MPS2_GPIO1) = (levels >> 16) & 0x3Fu;
-}
-
-void cm_port_pins_off_at_reset(void) {
-  GPIO_DATAOUT(MPS2_GPIO0) = 0u;
-  GPIO_DATAOUT(MPS2_GPIO1) = 0u;
-  GPIO_ALTFUNCCLR(MPS2_GPIO0) = 0xFFFFu;
-  GPIO_ALTFUNCCLR(MPS2_GPIO1) = 0x003Fu;
-  GPIO_OUTENSET(MPS2_GPIO0) = 0xFFFFu;
-  GPIO_OUTENSET(MPS2_GPIO1) = 0x003Fu;
-}
-
-void hal_pwm_init(uint8_t channel_count) {
-  if (channel_count > SMA_MAX_CHANNELS) channel_count = SMA_MAX_CHANNELS;
-  pwm_mask = channel_count >= 32u ? 0xFFFFFFFFu : (1u << channel_count) - 1u;
-  pwm_levels = 0u;
-  cm_port_pins_off_at_reset();
-}
-
-static volatile uint32_t tick_now;
-
-void hal_pwm_period(const uint16_t *hi_ticks, uint8_t channel_count, uint16_t period_ticks) {
-  uint32_t levels = 0u;
-  const uint32_t now = tick_now;
-  if (channel_count > SMA_MAX_CHANNELS) channel_count = SMA_MAX_CHANNELS;
-  for (uint8_t c = 0; c < channel_count; c++) {
-    uint32_t hi = hi_ticks[c];
-    if (hi == 0u) continue;
-    levels |= 1u << c;
-    /* hi >= P: high for the whole period, low at the next boundary unless renewed. */
-    pwm_off_at[c] = now + (hi < period_ticks ? hi : period_ticks);
-  }
-  levels &= pwm_mask;
-  pwm_renewed = true;
-  pwm_levels = levels;
-  pins_write(levels);
-}
-
-void hal_pwm_all_off(void) {
-  pwm_levels = 0u;
-  pins_write(0u);
-}
-
-uint32_t hal_pwm_levels(void) { return pwm_levels; }
-
-/* Falling edges due in this tick, unless the core began a new period in it. */
-static void pwm_after_tick(uint32_t now) {
-  uint32_t levels = pwm_levels;
-  if (pwm_renewed || levels == 0u) return;
-  for (uint32_t m = levels; m != 0u; m &= m - 1u) {
-    uint32_t c = (uint32_t)__builtin_ctz(m);
-    if (pwm_off_at[c] == now) levels &= ~(1u << c);
-  }
-  if (levels != pwm_levels) {
-    pwm_levels = levels;
-    pins_write(levels);
-  }
-}
-
 /* ---------------------------------------------------------------- tick */
 
 static sma_fw fw;
 static volatile bool core_ticking;
+static volatile uint32_t tick_now;
 
 uint32_t hal_ticks(void) { return tick_now; }
 
@@ -125,9 +58,9 @@ void TIMER0_Handler(void) {
   TIMER_INT(MPS2_TIMER0) = 1u;
   const uint32_t n = tick_now + 1u;
   tick_now = n;
-  pwm_renewed = false;
+  mps2_pwm_tick_begin(n);
   if (core_ticking) sma_fw_tick(&fw, n);
-  pwm_after_tick(n);
+  mps2_pwm_tick_end(n);
 }
 
 static void tick_init(uint16_t tick_us) {

@@ -10,6 +10,10 @@ void UART0RX_Handler(void);
 void UART0TX_Handler(void);
 void TIMER0_Handler(void);
 
+/* Tick-driven PWM (mps2_pwm.c): around the core's tick n, in the tick interrupt. */
+void mps2_pwm_tick_begin(uint32_t n);
+void mps2_pwm_tick_end(uint32_t n);
+
 /* Open (or create, erased) the host file behind the flash slots; false: RAM only. */
 bool mps2_flash_init(const char *path);
 

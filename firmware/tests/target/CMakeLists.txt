@@ -55,3 +55,16 @@ foreach(src ${SMA_TARGET_TESTS})
            COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:${image}>)
   set_tests_properties(qemu_${name} PROPERTIES TIMEOUT 600 LABELS qemu)
 endforeach()
+
+# Port unit tests (target only): the mps2 port's own modules against the hal contracts.
+set(SMA_MPS2_DIR ${CMAKE_CURRENT_LIST_DIR}/../../ports/mps2-an386)
+add_executable(target_test_mps2_pwm ${CMAKE_CURRENT_LIST_DIR}/test_mps2_pwm.c
+                                    ${SMA_MPS2_DIR}/mps2_pwm.c)
+target_include_directories(target_test_mps2_pwm BEFORE PRIVATE ${CMAKE_CURRENT_LIST_DIR}
+                           ${SMA_MPS2_DIR} ${SMA_CORE_INCLUDE})
+target_compile_options(target_test_mps2_pwm PRIVATE -Wall -Wextra)
+target_link_libraries(target_test_mps2_pwm PRIVATE sma_target_harness)
+sma_cortexm_image(target_test_mps2_pwm ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
+add_test(NAME qemu_test_mps2_pwm
+         COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_mps2_pwm>)
+set_tests_properties(qemu_test_mps2_pwm PROPERTIES TIMEOUT 120 LABELS qemu)

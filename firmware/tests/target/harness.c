@@ -193,8 +193,8 @@ void cm_main_returned(int rc) {
   sh_exit(rc > 125 ? 125 : rc);
 }
 
-/* No coils on the test image; the hook exists because the startup calls it first. */
-void cm_port_pins_off_at_reset(void) {}
+/* No coils on the test image (weak: a port test links the real one); the startup calls it. */
+__attribute__((weak)) void cm_port_pins_off_at_reset(void) {}
 
 /* A fault in a test is a crash, not a pass: report the exception and exit with 126. */
 void cm_port_fatal(uint32_t exception) {
