@@ -62,7 +62,7 @@ def boot_qemu(
     """Start QEMU on a free port; returns the process and the pyserial URL of the board UART.
 
     Returns once QEMU listens (it prints "waiting for connection"); the guest starts when the
-    caller opens the URL.
+    caller opens the URL. QEMU's messages go to FLASH.qemu.log next to the flash file.
     """
     if shutil.which("qemu-system-arm") is None:
         raise FileNotFoundError(
@@ -72,26 +72,29 @@ def boot_qemu(
         raise FileNotFoundError(
             f"{elf} missing: cmake --preset arm && cmake --build --preset arm"
         )
+    log_path = Path(flash).resolve().with_suffix(".qemu.log")
     for _attempt in range(5):
         port = free_port()
-        proc = subprocess.Popen(
-            qemu_command(Path(elf), port, Path(flash).resolve(), board),
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
+        # stderr to a file, not a pipe nobody reads: a full pipe would stall QEMU mid-test.
+        with open(log_path, "w") as log:
+            proc = subprocess.Popen(
+                qemu_command(Path(elf), port, Path(flash).resolve(), board),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=log,
+            )
         deadline = time.monotonic() + timeout
         seen = ""
         while time.monotonic() < deadline:
-            line = proc.stderr.readline()
-            if not line:
-                break  # QEMU exited (e.g. the port was taken meanwhile)
-            seen += line
-            if "waiting for connection" in line:
+            seen = log_path.read_text(errors="replace")
+            if "waiting for connection" in seen:
                 return proc, f"socket://127.0.0.1:{port}"
+            if proc.poll() is not None:
+                break  # QEMU exited (e.g. the port was taken meanwhile)
+            time.sleep(0.01)
         proc.kill()
         proc.wait()
+        seen = log_path.read_text(errors="replace")
         if "Address already in use" not in seen:
             raise RuntimeError(f"QEMU did not start listening: {seen.strip()!r}")
     raise RuntimeError("QEMU: no free TCP port after 5 attempts")
@@ -102,8 +105,6 @@ def stop_qemu(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.kill()
     proc.wait(timeout=5)
-    if proc.stderr is not None:
-        proc.stderr.close()
 
 
 def start_qemu(request, tmp_path: Path, channels: int, extra: list[str] = ()):
