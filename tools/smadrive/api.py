@@ -318,7 +318,7 @@ class Session:
         try:
             self.link.connect()
             now = BoardInfo.from_identify(self.address, self.link.identify())
-        except (pr.LinkTimeout, pr.ProtocolError, KeyboardInterrupt):
+        except (pr.LinkTimeout, pr.ProtocolError, KeyboardInterrupt, OSError):
             return (
                 f"the board did not answer after it; its store keeps the old table {old} "
                 "until an upload is verified"

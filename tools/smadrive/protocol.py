@@ -389,8 +389,14 @@ class Link:
         return self._exchange(type_, seq, payload, timeout or self.timeout)
 
     def _exchange(self, type_: int, seq: int, payload: bytes, timeout: float) -> Frame:
-        wire = frame(type_, seq, payload)
         what = TYPE_NAMES.get(type_, f"type 0x{type_:02X}")
+        try:
+            return self._exchange_io(type_, seq, payload, timeout, what)
+        except OSError as e:  # pyserial's SerialException too: the port itself failed
+            raise LinkTimeout(what, f"the port failed: {e}") from None
+
+    def _exchange_io(self, type_: int, seq: int, payload: bytes, timeout: float, what: str):
+        wire = frame(type_, seq, payload)
         for attempt in range(self.retries):
             if attempt:
                 self.retransmits += 1
@@ -414,6 +420,22 @@ class Link:
         raise LinkTimeout(what, f"seq {seq}, {self.retries} attempts of {timeout:g} s")
 
     def pipeline(
+        self,
+        commands: list[tuple[int, bytes]],
+        timeout: float | None = None,
+        progress: Progress | None = None,
+    ) -> list:
+        """Send commands with up to `window` unacknowledged (go-back-N); replies in order.
+
+        See _pipeline_io; a failing port (a pty whose board died) is a LinkTimeout too.
+        """
+        try:
+            return self._pipeline_io(commands, timeout, progress)
+        except OSError as e:
+            t = commands[0][0] if commands else 0
+            raise LinkTimeout(TYPE_NAMES.get(t, "pipeline"), f"the port failed: {e}") from None
+
+    def _pipeline_io(
         self,
         commands: list[tuple[int, bytes]],
         timeout: float | None = None,
