@@ -4,6 +4,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <cmocka.h>
 
 #include "fake_host.h"
@@ -107,8 +108,8 @@ static void edges_match_the_schedule_tick_exactly(uint8_t channels, uint16_t per
   assert_int_equal(g, w);
   for (i = 0; i < w; i++) {
     if (got[i].tick != want[i].tick || got[i].ch != want[i].ch || got[i].level != want[i].level) {
-      fail_msg("edge %d: got %u ch%u=%u want %u ch%u=%u", i, got[i].tick, got[i].ch, got[i].level,
-               want[i].tick, want[i].ch, want[i].level);
+      fail_msg("edge %d: got %u ch%u=%u want %u ch%u=%u", i, (unsigned)got[i].tick, got[i].ch,
+               got[i].level, (unsigned)want[i].tick, want[i].ch, want[i].level);
     }
   }
   assert_int_equal(sma_fw_state(&fw), SMA_STATE_IDLE); /* finite pattern ended */

@@ -107,9 +107,24 @@ static void a_rotten_newest_slot_falls_back_to_the_older(void **state) {
 }
 
 /*
+ * Every byte on the host. On the M4 in QEMU (SMA_TARGET_TEST) every 61st byte of the erase
+ * and every byte after it: a cut while erasing cannot create a valid slot either way, and each
+ * cut costs a 32 KB restore there.
+ */
+static uint32_t cut_step(uint32_t k) {
+#ifdef SMA_TARGET_TEST
+  return k + 64u < FAKE_SLOT_SIZE ? 61u : 1u;
+#else
+  (void)k;
+  return 1u;
+#endif
+}
+
+/*
  * The power-cut property: with `active` holding a committed table, cut the power at byte k of
  * an upload of `next` for every k (erase, table, padding, header, marker), then boot: the
- * previous table must be active and intact, unless the upload completed.
+ * previous table must be active and intact, unless the upload completed (or the cut hit the
+ * marker's very last byte and left it readable: then the complete new table).
  */
 static void cut_at_every_byte(const uint8_t *next, uint32_t next_len, uint32_t keep_crc,
                               uint8_t keep_slot) {
@@ -122,17 +137,23 @@ static void cut_at_every_byte(const uint8_t *next, uint32_t next_len, uint32_t k
   assert_int_equal(upload(next, next_len, 64, 9, &err), SMA_S_OK);
   total = fake_flash_ops;
   assert_true(total > FAKE_SLOT_SIZE + next_len);
-  for (k = 0; k <= total; k++) {
+  for (k = 0; k <= total; k += cut_step(k)) {
     memcpy(fake_flash, snapshot, sizeof snapshot);
     fake_flash_power_on();
     boot();
     fake_flash_budget = (long)k;
     (void)upload(next, next_len, 64, 9, &err);
     fake_flash_power_on(); /* power returns: reset */
-    if (k < total) {
+    if (k + 1u < total) {
       if (boot() != keep_slot || tv.crc != keep_crc) {
-        fail_msg("cut at byte %u of %u: active slot %u crc %08X", k, total, st.active, tv.crc);
+        fail_msg("cut at byte %u of %u: active slot %u crc %08X", (unsigned)k, (unsigned)total,
+                 (unsigned)st.active, (unsigned)tv.crc);
       }
+    } else if (k + 1u == total) {
+      /* The marker's last byte is undefined: if it happens to read right, everything before it
+       * is written and verified, so the new table is complete. Either table, never neither. */
+      assert_int_not_equal(boot(), SMA_STORE_NONE);
+      assert_true(tv.crc == keep_crc || tv.crc == crc_of(next, next_len));
     } else {
       assert_int_not_equal(boot(), keep_slot);
       assert_int_equal(tv.crc, crc_of(next, next_len));
