@@ -21,6 +21,8 @@ static bool file_sync(uint8_t slot, uint32_t offset, uint32_t len) {
 }
 
 bool mps2_flash_init(const char *path) {
+  if (flash_fd >= 0) (void)sh_close(flash_fd); /* re-init (tests): a restart from the file */
+  flash_fd = -1;
   memset(flash_img, 0xFF, sizeof flash_img);
   flash_fd = sh_open(path, SH_MODE_RPB);
   if (flash_fd < 0) {

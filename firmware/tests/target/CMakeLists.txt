@@ -68,3 +68,16 @@ sma_cortexm_image(target_test_mps2_pwm ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
 add_test(NAME qemu_test_mps2_pwm
          COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_mps2_pwm>)
 set_tests_properties(qemu_test_mps2_pwm PROPERTIES TIMEOUT 120 LABELS qemu)
+
+add_executable(target_test_mps2_flash ${CMAKE_CURRENT_LIST_DIR}/test_mps2_flash.c
+                                      ${SMA_MPS2_DIR}/mps2_flash.c)
+target_include_directories(target_test_mps2_flash BEFORE PRIVATE ${CMAKE_CURRENT_LIST_DIR}
+                           ${SMA_MPS2_DIR} ${SMA_CORE_INCLUDE})
+target_compile_definitions(target_test_mps2_flash PRIVATE
+                           SMA_TEST_FLASH_FILE="${CMAKE_CURRENT_BINARY_DIR}/mps2-flash-test.bin")
+target_compile_options(target_test_mps2_flash PRIVATE -Wall -Wextra)
+target_link_libraries(target_test_mps2_flash PRIVATE sma_target_harness)
+sma_cortexm_image(target_test_mps2_flash ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
+add_test(NAME qemu_test_mps2_flash
+         COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_mps2_flash>)
+set_tests_properties(qemu_test_mps2_flash PROPERTIES TIMEOUT 120 LABELS qemu)
