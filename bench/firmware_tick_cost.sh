@@ -53,8 +53,14 @@ if command -v arm-none-eabi-gcc >/dev/null; then
   printf '#include "sma/firmware.h"\nunsigned sma_fw_size = sizeof(sma_fw);\n' >"$work/sz.c"
   arm-none-eabi-gcc "${flags[@]}" -S "$work/sz.c" -o "$work/sz.s"
   ctx=$(awk '/sma_fw_size:/ {getline; print $2}' "$work/sz.s")
-  stack=$(cat "$work"/*.su 2>/dev/null | sort -t$'\t' -k2 -n | tail -1 | cut -f2)
-  echo "  firmware context sizeof(sma_fw): $ctx bytes (the port's one static instance)"
-  echo "  largest stack frame: ${stack:-?} bytes ($(cat "$work"/*.su 2>/dev/null | sort -t$'\t' -k2 -n | tail -1 | cut -f1 | sed 's/.*://'))"
-  echo "  RAM (context + largest frame): $((ctx + ${stack:-0})) bytes (budget 4096)"
+  # Deepest call chains, summed from -fstack-usage (functions inlined away count 0).
+  chain() { local t=0 f v; for f in "$@"; do
+      v=$(awk -F'\t' -v f="$f" '{n=$1; sub(/.*:/, "", n)} n == f {print $2}' "$work"/*.su | head -1)
+      t=$((t + ${v:-0})); done; echo $t; }
+  main=$(chain sma_fw_poll sma_cmd_handle execute sma_store_end sma_table_validate run_check \
+    sma_limits_step sma_limits_check)
+  tick=$(chain sma_fw_tick sma_guard_period sma_limits_step sma_limits_check)
+  echo "  firmware context sizeof(sma_fw): $ctx bytes (all core state; budget 4096)"
+  echo "  deepest main-loop stack (UPLOAD_END validation): $main bytes; tick interrupt chain: $tick bytes"
+  echo "  context + deepest stack: $((ctx + main)) bytes"
 fi
