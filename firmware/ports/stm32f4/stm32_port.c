@@ -100,7 +100,9 @@ static void clock_init(void) {
   FLASH_ACR = FLASH_ACR_LATENCY_5WS | FLASH_ACR_PRFTEN | FLASH_ACR_ICEN | FLASH_ACR_DCEN;
   RCC_CFGR = RCC_CFGR_HPRE_DIV1 | RCC_CFGR_PPRE1_DIV4 | RCC_CFGR_PPRE2_DIV2;
   /* VCO input 2 MHz (HSE/4 or HSI/8), VCO 336 MHz, SYSCLK 336/2 = 168 MHz, USB 336/7 = 48. */
-  RCC_PLLCFGR = (st_on_hse ? (RCC_PLLCFGR_M(4) | RCC_PLLCFGR_SRC_HSE) : RCC_PLLCFGR_M(8)) |
+  /* Reserved bits keep their reset values (RM0090 6.3.2). */
+  RCC_PLLCFGR = (RCC_PLLCFGR & ~RCC_PLLCFGR_FIELDS) |
+                (st_on_hse ? (RCC_PLLCFGR_M(4) | RCC_PLLCFGR_SRC_HSE) : RCC_PLLCFGR_M(8)) |
                 RCC_PLLCFGR_N(168) | RCC_PLLCFGR_P_DIV2 | RCC_PLLCFGR_Q(7);
   RCC_CR |= RCC_CR_PLLON;
   while (!(RCC_CR & RCC_CR_PLLRDY)) {
@@ -146,18 +148,22 @@ hal_reset_reason_t hal_reset_reason(void) { return reset_reason; }
 
 static uint8_t pwm_count;
 
-/* Force every output compare of a timer low (immediate, no update event needed). */
-static void tim_force_low(uint32_t tim) {
-  const uint32_t f = TIM_OCM_FORCE_LOW | TIM_OC_PE;
+/* TIM12 has two channels (no CCMR2, CCR3, CCR4); the others four. */
+static uint32_t tim_channels(uint32_t tim) { return tim == TIM12_BASE ? 2u : 4u; }
+
+/* Write the output-compare mode `m` (with CCR preload) of every channel of a timer. */
+static void tim_mode(uint32_t tim, uint32_t m) {
+  const uint32_t f = m | TIM_OC_PE;
   TIM_CCMR1(tim) = f | (f << 8);
-  TIM_CCMR2(tim) = f | (f << 8);
+  if (tim_channels(tim) == 4u) TIM_CCMR2(tim) = f | (f << 8);
 }
 
 void hal_pwm_all_off(void) {
+  /* Forced inactive takes effect at once, without an update event. */
   for (uint32_t i = 0; i < ST_PWM_TIMERS; i++) {
     const uint32_t tim = st_pwm_timers[i];
-    tim_force_low(tim);
-    for (uint32_t ch = 1; ch <= 4u; ch++) TIM_CCR(tim, ch) = 0u;
+    tim_mode(tim, TIM_OCM_FORCE_LOW);
+    for (uint32_t ch = 1; ch <= tim_channels(tim); ch++) TIM_CCR(tim, ch) = 0u;
   }
 }
 
@@ -174,7 +180,7 @@ void hal_pwm_init(uint8_t channel_count) {
     TIM_CR1(tim) = 0u;
     TIM_PSC(tim) = clk / 10000u - 1u; /* one count per 100 us tick */
     TIM_ARR(tim) = 0xFFFFu;
-    tim_force_low(tim);
+    tim_mode(tim, TIM_OCM_FORCE_LOW);
     TIM_CCER(tim) = 0u;
     if (apb2) TIM_BDTR(tim) = TIM_BDTR_MOE;
     TIM_EGR(tim) = TIM_EGR_UG;
@@ -211,11 +217,7 @@ void hal_pwm_period(const uint16_t *hi_ticks, uint8_t channel_count, uint16_t pe
     TIM_ARR(st_pwm_timers[i]) = arr;
     TIM_EGR(st_pwm_timers[i]) = TIM_EGR_UG;
   }
-  const uint32_t pwm = TIM_OCM_PWM1 | TIM_OC_PE;
-  for (uint32_t i = 0; i < ST_PWM_TIMERS; i++) {
-    TIM_CCMR1(st_pwm_timers[i]) = pwm | (pwm << 8);
-    TIM_CCMR2(st_pwm_timers[i]) = pwm | (pwm << 8);
-  }
+  for (uint32_t i = 0; i < ST_PWM_TIMERS; i++) tim_mode(st_pwm_timers[i], TIM_OCM_PWM1);
   for (uint8_t c = 0; c < channel_count; c++) {
     TIM_CCR(st_channels[c].tim, st_channels[c].ch) = 0u;
   }
@@ -474,7 +476,7 @@ int main(void) {
   sma_fw_init(&fw, board, (uint8_t)reset_reason);
   core_ticking = true;
 
-  /* 5. main loop; the tick interrupt wakes the core from WFI. */
+  /* 5. main loop (busy; the tick and UART interrupts preempt it). */
   for (;;) {
     sma_fw_poll(&fw);
   }

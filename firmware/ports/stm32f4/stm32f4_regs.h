@@ -27,6 +27,7 @@
 #define RCC_PLLCFGR_P_DIV2 (0u << 16)         /* SYSCLK = VCO / 2 */
 #define RCC_PLLCFGR_SRC_HSE (1u << 22)
 #define RCC_PLLCFGR_Q(q) ((uint32_t)(q) << 24) /* 48 MHz domain = VCO / Q */
+#define RCC_PLLCFGR_FIELDS 0x0F437FFFu         /* M, N, P, SRC, Q */
 #define RCC_CFGR_SW_PLL (2u << 0)
 #define RCC_CFGR_SWS_MASK (3u << 2)
 #define RCC_CFGR_SWS_PLL (2u << 2)
