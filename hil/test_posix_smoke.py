@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import time
 
 import smaproto
 
@@ -87,4 +88,26 @@ def test_estop_latches_until_cleared(board, link):
     else:
         raise AssertionError("run accepted while a fault is latched")
     assert link.clear_fault()
+    assert link.status()["state"] == "idle"
+
+
+def test_a_lost_heartbeat_stops_the_run(board, link):
+    link.upload(staggered_table(board.channels))
+    link.heartbeat(50)  # 50 ms of board time; in virtual time it passes at once
+    link.run("all")
+    deadline = time.monotonic() + 5
+    while link.status()["state"] == "running" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    st = link.status()
+    assert st["state"] == "fault" and st["fault"] == "HEARTBEAT_LOST"
+    assert st["levels"] == 0
+
+
+def test_line_noise_is_refused_and_changes_nothing(board, link):
+    before = link.identify()
+    link.send(bytes(range(1, 200)) + b"\x00")  # garbage, then a delimiter
+    link.send(b"\x05\x02\x00\x00\x00\x00")  # a frame with a bad CRC
+    time.sleep(0.2)
+    link._poll_frames()
+    assert link.identify() == before
     assert link.status()["state"] == "idle"

@@ -57,7 +57,7 @@ static uint16_t do_identify(sma_fw *fw, uint8_t *p) {
   p[22] = fw->window;
   sma_put16(p + 23, fw->board->tick_us);
   sma_put16(p + 25, SMA_BLOCK_MAX);
-  sma_put32(p + 27, SMA_TABLE_MAX_BYTES);
+  sma_put32(p + 27, sma_store_max_table());
   p[31] = fw->store.active;
   p[32] = fw->reset_reason;
   put_slot(p + 33, &fw->store.slot[0]);

@@ -23,7 +23,7 @@ uint8_t sma_store_fits_board(const sma_table *t, uint8_t channels, uint16_t tick
   return SMA_S_OK;
 }
 
-static uint32_t max_table(void) {
+uint32_t sma_store_max_table(void) {
   const uint32_t room = hal_flash_slot_size() - SMA_STORE_HDR;
   return room < SMA_TABLE_MAX_BYTES ? room : SMA_TABLE_MAX_BYTES;
 }
@@ -40,7 +40,7 @@ static bool header_ok(uint8_t slot, sma_slot_info *info) {
   info->sequence = sma_get32(p + OFF_SEQ);
   info->length = sma_get32(p + OFF_LEN);
   info->crc = sma_get32(p + OFF_TCRC);
-  return info->length >= SMA_TABLE_MIN_BYTES && info->length <= max_table();
+  return info->length >= SMA_TABLE_MIN_BYTES && info->length <= sma_store_max_table();
 }
 
 /* Full check of a slot: header, whole-table validation in place, CRC match, fits the board. */
@@ -82,7 +82,7 @@ uint8_t sma_store_boot(sma_store *s, sma_table *t, uint8_t channels, uint16_t ti
 
 uint8_t sma_store_begin(sma_store *s, uint32_t length, uint32_t crc, uint8_t *slot) {
   uint8_t target;
-  if (length < SMA_TABLE_MIN_BYTES || length > max_table()) return SMA_S_RANGE;
+  if (length < SMA_TABLE_MIN_BYTES || length > sma_store_max_table()) return SMA_S_RANGE;
   /* Never the active slot: it must stay bootable whatever happens to this upload. */
   target = s->active == SMA_STORE_NONE ? 0u : (uint8_t)(1u - s->active);
   s->uploading = 0;

@@ -201,6 +201,8 @@ int main(int argc, char **argv) {
         posix_tick = tick;
         sma_fw_tick(&fw, tick);
         posix_pwm_after_tick(tick);
+        /* catching up after the host OS kept us off the CPU: that is not a hung loop */
+        if ((guard & 63) == 0) sma_fw_poll(&fw);
       }
       if (posix_rx_used() == 0u && !sma_fw_output_pending(&fw)) {
         struct timespec ts = {0, (long)board->tick_us * 1000L};

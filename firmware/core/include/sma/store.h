@@ -77,6 +77,9 @@ uint8_t sma_store_block(sma_store *s, uint32_t offset, const uint8_t *data, uint
 uint8_t sma_store_end(sma_store *s, sma_table *t, uint8_t channels, uint16_t tick_us,
                       sma_error *err);
 
+/* Largest table this port's slots hold: min(slot size - 64, 13292). */
+uint32_t sma_store_max_table(void);
+
 /* Check a table against the board: SMA_S_BOARD_CHANNELS or SMA_E_TICK or SMA_S_OK. */
 uint8_t sma_store_fits_board(const sma_table *t, uint8_t channels, uint16_t tick_us);
 
