@@ -4,6 +4,7 @@ include(${CMAKE_CURRENT_LIST_DIR}/../common-cortexm/cortexm.cmake)
 
 add_executable(smadrive-mps2-an386 ${CMAKE_CURRENT_LIST_DIR}/mps2_port.c
                                    ${CMAKE_CURRENT_LIST_DIR}/mps2_pwm.c
+                                   ${CMAKE_CURRENT_LIST_DIR}/mps2_system.c
                                    ${CMAKE_CURRENT_LIST_DIR}/mps2_uart.c
                                    ${CMAKE_CURRENT_LIST_DIR}/mps2_flash.c)
 target_include_directories(smadrive-mps2-an386 PRIVATE ${CMAKE_CURRENT_LIST_DIR} ${SMA_CORE_INCLUDE})

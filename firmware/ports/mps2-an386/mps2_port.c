@@ -35,17 +35,6 @@ const cm_vector mps2_irq_vectors[MPS2_IRQ_COUNT] = {
 };
 #pragma GCC diagnostic pop
 
-/* ---------------------------------------------------------------- reset reason */
-
-/* Survives a system reset (QEMU restores the image, not RAM): why we reset ourselves. */
-#define RESET_MAGIC 0x5AFE0000u
-static volatile uint32_t reset_note __attribute__((section(".noinit")));
-static hal_reset_reason_t reset_reason;
-
-static void note_reset(hal_reset_reason_t r) { reset_note = RESET_MAGIC | (uint32_t)r; }
-
-hal_reset_reason_t hal_reset_reason(void) { return reset_reason; }
-
 /* ---------------------------------------------------------------- tick */
 
 static sma_fw fw;
@@ -75,47 +64,11 @@ static void tick_init(uint16_t tick_us) {
   cm_nvic_enable(MPS2_TIMER0_IRQ);
 }
 
-/* ---------------------------------------------------------------- watchdog, reset */
-
-static uint32_t wdt_load;
-
-void hal_wdt_start(uint32_t timeout_ms) {
-  wdt_load = timeout_ms * (MPS2_SYSCLK_HZ / 1000u);
-  WDOG_LOCK = WDOG_UNLOCK_KEY;
-  WDOG_LOAD = wdt_load;
-  WDOG_CTRL = WDOG_CTRL_INTEN | WDOG_CTRL_RESEN;
-  WDOG_LOCK = 0u;
-}
-
-void hal_wdt_kick(void) {
-  WDOG_LOCK = WDOG_UNLOCK_KEY;
-  WDOG_INTCLR = 1u;
-  WDOG_LOCK = 0u;
-}
-
-/* First watchdog expiry: the main loop hung. Coils off and reset at once (the watchdog's own
-   reset would follow only after a second period). */
-void NMI_Handler(void) {
-  cm_port_pins_off_at_reset();
-  note_reset(HAL_RESET_WATCHDOG);
-  cm_system_reset();
-}
-
-void hal_system_reset(void) {
-  hal_pwm_all_off();
-  note_reset(HAL_RESET_SOFTWARE);
-  cm_system_reset();
-}
-
-uint32_t hal_critical_enter(void) { return cm_irq_save(); }
-
-void hal_critical_exit(uint32_t state) { cm_irq_restore(state); }
-
 /* A fault: coils are off already; the reset that follows reports as a watchdog-class reset so
    that the core latches a fault rather than booting as if nothing happened. */
 void cm_port_fatal(uint32_t exception) {
   (void)exception;
-  note_reset(HAL_RESET_WATCHDOG);
+  mps2_note_reset(HAL_RESET_WATCHDOG);
 }
 
 /* ---------------------------------------------------------------- boot */
@@ -141,10 +94,7 @@ static void parse_cmdline(void) {
 int main(void) {
   /* 1. coils off (already done first thing in Reset_Handler; again for the record). */
   hal_pwm_all_off();
-  const uint32_t note = reset_note;
-  reset_note = 0u;
-  reset_reason =
-      (note & 0xFFFF0000u) == RESET_MAGIC ? (hal_reset_reason_t)(note & 0xFFu) : HAL_RESET_POWER_ON;
+  mps2_system_boot();
 
   parse_cmdline();
   const sma_board *board = sma_board_by_name(opt_board);
@@ -160,7 +110,7 @@ int main(void) {
   hal_wdt_start(SMA_WDT_TIMEOUT_MS);
 
   /* 4. the core, then its tick. */
-  sma_fw_init(&fw, board, (uint8_t)reset_reason);
+  sma_fw_init(&fw, board, (uint8_t)hal_reset_reason());
   core_ticking = true;
 
   /* 5. main loop (busy: under -icount an idle WFI would race virtual time ahead). */

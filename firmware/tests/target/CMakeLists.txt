@@ -81,3 +81,14 @@ sma_cortexm_image(target_test_mps2_flash ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
 add_test(NAME qemu_test_mps2_flash
          COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_mps2_flash>)
 set_tests_properties(qemu_test_mps2_flash PROPERTIES TIMEOUT 120 LABELS qemu)
+
+add_executable(target_test_mps2_watchdog ${CMAKE_CURRENT_LIST_DIR}/test_mps2_watchdog.c
+                                         ${SMA_MPS2_DIR}/mps2_system.c)
+target_include_directories(target_test_mps2_watchdog BEFORE PRIVATE ${CMAKE_CURRENT_LIST_DIR}
+                           ${SMA_MPS2_DIR} ${SMA_CORE_INCLUDE})
+target_compile_options(target_test_mps2_watchdog PRIVATE -Wall -Wextra)
+target_link_libraries(target_test_mps2_watchdog PRIVATE sma_target_harness)
+sma_cortexm_image(target_test_mps2_watchdog ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
+add_test(NAME qemu_test_mps2_watchdog
+         COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_mps2_watchdog>)
+set_tests_properties(qemu_test_mps2_watchdog PROPERTIES TIMEOUT 120 LABELS qemu)

@@ -48,6 +48,9 @@ SECTIONS
     _ebss = .;
   } > RAM
 
+  /* Kept through a system reset (tests of the reset path). */
+  .noinit (NOLOAD) : ALIGN(4) { *(.noinit .noinit.*) } > RAM
+
   .heap (NOLOAD) : ALIGN(8)
   {
     _heap_start = .;
