@@ -363,38 +363,56 @@ def test_upload_survives_duplicated_and_corrupted_frames_both_ways():
     assert board.table == data
 
 
-def test_random_noise_at_one_percent_never_stores_a_wrong_table():
+def test_uploads_complete_across_one_percent_byte_noise_and_never_store_a_wrong_table():
+    """1 % of the bytes dropped, flipped or duplicated (a third each), both directions."""
     rng = random.Random(2026)
 
     def noisy(i, w):
         out = bytearray()
         for b in w:
             r = rng.random()
-            if r < 0.01:
+            if r < 0.0033:
                 continue  # dropped
-            if r < 0.02:
+            if r < 0.0067:
                 b ^= 1 << rng.randrange(8)  # flipped
             out.append(b)
-            if rng.random() < 0.003:
+            if r > 0.9967:
                 out.append(b)  # duplicated
         return [bytes(out)]
 
-    for k in range(8):
+    done = 0
+    for k in range(6):
         board = FakeBoard(window=rng.choice([1, 3, 8]))
-        lk = pr.Link(FakePort(board, noisy, noisy), timeout=0.01, retries=40)
+        lk = pr.Link(FakePort(board, noisy, noisy), timeout=0.005, retries=30)
         for _ in range(10):
             try:
                 lk.connect()
                 break
             except pr.LinkTimeout:
                 continue
-        data = table_of(rng.uniform(1, 20), seed=k)
+        data = table_of(rng.uniform(4, 20), seed=k)
         try:
             lk.upload(data)
         except (pr.LinkTimeout, pr.ProtocolError):
             assert board.table in (b"", data)  # failed: nothing half-written was accepted
             continue
         assert board.table == data
+        done += 1
+    assert done >= 5
+
+
+def test_upload_shrinks_blocks_on_a_noisy_line_and_grows_them_back():
+    board = FakeBoard(window=4)
+    bad = set(range(3, 40))  # a burst of corrupted block frames, then a clean line
+
+    def to_board(i, w):
+        return [corrupt(w)] if i in bad and len(w) > 200 else [w]
+
+    lk = link_for(FakePort(board, to_board))
+    data = table_of(40)
+    lk.upload(data, segment=4)
+    assert board.table == data
+    assert min(lk.block_sizes) < 256 and lk.block_sizes[-1] == 256
 
 
 def test_upload_that_stalls_raises_link_timeout_naming_the_block_stage():

@@ -285,6 +285,14 @@ class LinkTimeout(LinkLostError, TimeoutError):
         )
 
 
+class Stalled(Exception):  # noqa: N818 - a control-flow signal of pipeline(budget=), not an error
+    """pipeline() spent its retransmission budget; `replies` were acknowledged before."""
+
+    def __init__(self, replies: list):
+        super().__init__(f"stalled after {len(replies)} replies")
+        self.replies = replies
+
+
 def error_detail(payload: bytes) -> tuple:
     """(offset, pattern, step, channel, period) of an error reply, -1 where not applicable."""
     if len(payload) >= 21:
@@ -383,15 +391,35 @@ class Link:
         return self.seq
 
     # ---- requests ----
-    def request(self, type_: int, payload: bytes = b"", timeout: float | None = None) -> Frame:
-        """Send one command and wait for its reply, retransmitting on timeout or NAK."""
+    def request(
+        self,
+        type_: int,
+        payload: bytes = b"",
+        timeout: float | None = None,
+        patience: float | None = None,
+    ) -> Frame:
+        """Send one command and wait for its reply, retransmitting on timeout or NAK.
+
+        `patience` (seconds) is for commands the board may take long to answer (UPLOAD_END
+        checks the whole table): retransmission goes on at the normal interval until then
+        (a retransmission reaching a busy board is answered from its reply cache)."""
         seq = self._next_seq()
-        return self._exchange(type_, seq, payload, timeout or self.timeout)
+        if patience is None:
+            return self._exchange(type_, seq, payload, timeout or self.timeout)
+        t = timeout or self.timeout
+        saved = self.retries
+        self.retries = max(saved, int(patience / t) + 1)
+        try:
+            return self._exchange(type_, seq, payload, t)
+        finally:
+            self.retries = saved
 
     def _exchange(self, type_: int, seq: int, payload: bytes, timeout: float) -> Frame:
         what = TYPE_NAMES.get(type_, f"type 0x{type_:02X}")
         try:
             return self._exchange_io(type_, seq, payload, timeout, what)
+        except (LinkTimeout, ProtocolError):
+            raise
         except OSError as e:  # pyserial's SerialException too: the port itself failed
             raise LinkTimeout(what, f"the port failed: {e}") from None
 
@@ -424,38 +452,47 @@ class Link:
         commands: list[tuple[int, bytes]],
         timeout: float | None = None,
         progress: Progress | None = None,
+        budget: int | None = None,
     ) -> list:
         """Send commands with up to `window` unacknowledged (go-back-N); replies in order.
-
-        See _pipeline_io; a failing port (a pty whose board died) is a LinkTimeout too.
-        """
-        try:
-            return self._pipeline_io(commands, timeout, progress)
-        except OSError as e:
-            t = commands[0][0] if commands else 0
-            raise LinkTimeout(TYPE_NAMES.get(t, "pipeline"), f"the port failed: {e}") from None
-
-    def _pipeline_io(
-        self,
-        commands: list[tuple[int, bytes]],
-        timeout: float | None = None,
-        progress: Progress | None = None,
-    ) -> list:
-        """Send commands with up to `window` unacknowledged (go-back-N), replies in order.
 
         A corrupted or lost frame makes the board answer the next ones with an ERROR frame
         naming the sequence number it expects: sending resumes there (once per distinct
         expectation, not once per ERROR). A lost reply is recovered by the timeout: the board
         answers a retransmitted command it already applied from its reply cache.
+
+        With `budget`, more than that many retransmitted frames end the call early with
+        Stalled(replies so far), the link's sequence set after the last acknowledged command
+        (callers that can change their commands, like upload, then go on with shorter ones).
+        A failing port (a pty whose board died) is a LinkTimeout like a silent one.
         """
+        try:
+            return self._pipeline_io(commands, timeout, progress, budget)
+        except (LinkTimeout, Stalled):
+            raise
+        except OSError as e:
+            t = commands[0][0] if commands else 0
+            raise LinkTimeout(TYPE_NAMES.get(t, "pipeline"), f"the port failed: {e}") from None
+
+    def _pipeline_io(self, commands, timeout, progress, budget) -> list:
         timeout = timeout or self.timeout
         base = (self.seq + 1) & 0xFF
         seqs = [(base + i) & 0xFF for i in range(len(commands))]
         replies: list[Frame | None] = [None] * len(commands)
-        acked, sent, tries = 0, 0, 0
+        acked, sent, tries, redone = 0, 0, 0, 0
         went_back_to: int | None = None
         deadline = time.monotonic() + timeout
         window = max(1, min(self.window, WINDOW_MAX))
+
+        def go_back(idx: int) -> None:
+            nonlocal sent, redone
+            if budget is not None and redone + (sent - idx) > budget and sent > idx:
+                self.seq = seqs[acked - 1] if acked else (base - 1) & 0xFF
+                raise Stalled(replies[:acked])
+            self.retransmits += sent - idx
+            redone += sent - idx
+            sent = idx
+
         while acked < len(commands):
             while sent < len(commands) and sent - acked < window:
                 t, p = commands[sent]
@@ -471,12 +508,8 @@ class Link:
                     expected = f.seq
                     if expected == went_back_to:
                         continue  # the rest of a window already being resent
-                    idx = next(
-                        (i for i in range(acked, sent) if seqs[i] == expected),
-                        acked,
-                    )
-                    self.retransmits += sent - idx
-                    sent = idx
+                    idx = next((i for i in range(acked, sent) if seqs[i] == expected), acked)
+                    go_back(idx)
                     went_back_to = seqs[idx]
                     continue
                 if (
@@ -500,8 +533,7 @@ class Link:
                         TYPE_NAMES.get(first_type, f"type 0x{first_type:02X}"),
                         f"stalled at {acked}/{len(commands)} frames",
                     )
-                self.retransmits += sent - acked
-                sent = acked
+                go_back(acked)
                 went_back_to = None
                 deadline = time.monotonic() + timeout
         self.seq = seqs[-1] if seqs else self.seq
@@ -582,22 +614,64 @@ class Link:
             "hold_code": list(p[50 + 4 * n : 50 + 5 * n]),
         }
 
-    def upload(self, table: bytes, block: int = 256, progress: Progress | None = None) -> dict:
-        """UPLOAD_BEGIN, the blocks through the window, UPLOAD_END; progress(bytes, total)."""
-        block = max(1, min(block, self.max_block or BLOCK_MAX))
+    def upload(
+        self,
+        table: bytes,
+        block: int = 256,
+        progress: Progress | None = None,
+        adaptive: bool = True,
+        segment: int = 16,
+    ) -> dict:
+        """UPLOAD_BEGIN, the blocks through the window, UPLOAD_END; progress(bytes, total).
+
+        Blocks go in segments of `segment` frames; each block reply carries the board's next
+        expected offset, and the next segment starts there (so a block the board applied but
+        whose reply was lost is never sent twice, and a RANGE refusal just moves the start).
+        With `adaptive`, a segment that had to retransmit more than a quarter of its frames
+        ends early and halves the block size (down to 32 bytes); a clean one doubles it back
+        (up to `block`): on a noisy line a long frame is rarely received whole.
+        """
+        top = max(1, min(block, self.max_block or BLOCK_MAX))
+        size = top
         crc = struct.unpack("<I", table[-4:])[0]
-        f = self.request(UPLOAD_BEGIN, struct.pack("<II", len(table), crc), timeout=5.0)
+        f = self.request(UPLOAD_BEGIN, struct.pack("<II", len(table), crc), patience=5.0)
         self.check(f, "upload begin")
-        offsets = list(range(0, len(table), block))
-        cmds = [(UPLOAD_BLOCK, struct.pack("<I", o) + table[o : o + block]) for o in offsets]
+        off = 0
+        index = 0
+        stalls = 0
+        self.block_sizes: list[int] = []
+        while off < len(table):
+            offsets = list(range(off, len(table), size))[:segment]
+            cmds = [(UPLOAD_BLOCK, struct.pack("<I", o) + table[o : o + size]) for o in offsets]
 
-        def on_ack(done: int, _total: int) -> None:
-            if progress is not None:
-                progress(min(len(table), done * block), len(table))
+            def on_ack(done: int, _total: int, base=off, size=size) -> None:
+                if progress is not None:
+                    progress(min(len(table), base + done * size), len(table))
 
-        for i, r in enumerate(self.pipeline(cmds, progress=on_ack)):
-            self.check(r, f"upload block {i} (offset {offsets[i]})")
-        f = self.check(self.request(UPLOAD_END, timeout=10.0), "upload end")
+            budget = max(4, len(cmds) // 4) if adaptive and size > 32 else None
+            re0 = self.retransmits
+            try:
+                replies = self.pipeline(cmds, progress=on_ack, budget=budget)
+                stalled = False
+            except Stalled as e:
+                replies, stalled = e.replies, True
+            self.block_sizes.append(size)
+            for k, r in enumerate(replies):
+                if r.status == 72 and len(r.payload) >= 5:  # RANGE: the board names its offset
+                    off = struct.unpack_from("<i", r.payload, 1)[0]
+                    break
+                self.check(r, f"upload block {index + k} (offset {offsets[k]})")
+                off = struct.unpack_from("<I", r.payload, 1)[0]
+            index += len(replies)
+            stalls = stalls + 1 if stalled and not replies else 0
+            if stalls > self.retries:
+                raise LinkTimeout("upload block", f"no progress at offset {off}")
+            if adaptive:
+                if stalled or (self.retransmits - re0) * 4 > len(cmds):
+                    size = max(32, size // 2)
+                elif self.retransmits == re0 and size < top:
+                    size = min(top, size * 2)
+        f = self.check(self.request(UPLOAD_END, patience=10.0), "upload end")
         slot, crc_back, seq = struct.unpack_from("<BII", f.payload, 1)
         return {"slot": slot, "crc": crc_back, "sequence": seq}
 
