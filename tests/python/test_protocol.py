@@ -156,6 +156,7 @@ class FakePort:
 
 def link_for(port, window=None) -> pr.Link:
     lk = pr.Link(port, timeout=0.02, retries=6)
+    lk.begin_timeout = lk.end_timeout = 0.02
     lk.connect()
     if window is not None:
         lk.window = window
@@ -384,6 +385,7 @@ def test_uploads_complete_across_one_percent_byte_noise_and_never_store_a_wrong_
     for k in range(6):
         board = FakeBoard(window=rng.choice([1, 3, 8]))
         lk = pr.Link(FakePort(board, noisy, noisy), timeout=0.005, retries=30)
+        lk.begin_timeout = lk.end_timeout = 0.005
         for _ in range(10):
             try:
                 lk.connect()

@@ -136,7 +136,7 @@ class Session:
     """A connected board. Use `connect(address)`; close() or `with` ends it (and stops any
     emulated board it started)."""
 
-    def __init__(self, board: OpenBoard, timeout: float = 0.5, retries: int = 6):
+    def __init__(self, board: OpenBoard, timeout: float = 0.5, retries: int = 8):
         self.board = board
         self.address = board.address
         self.link = pr.Link(board.port, timeout=timeout, retries=retries)
@@ -509,7 +509,7 @@ def read_record(path: str | Path) -> tuple[dict, list[dict]]:
     return header, rows
 
 
-def connect(address: str, *, timeout: float = 0.5, retries: int = 6) -> Session:
+def connect(address: str, *, timeout: float = 0.5, retries: int = 8) -> Session:
     """Open a board address (pyserial URL, posix://, qemu://, twin://) and connect to it."""
     board = open_board(address)
     session = Session(board, timeout=timeout, retries=retries)

@@ -152,7 +152,7 @@ FAULT_NAMES = {
     99: "LOOP_STALL",
     100: "WATCHDOG",
 }
-RESET_REASONS = {0: "power", 1: "watchdog", 2: "software", 3: "pin"}
+RESET_REASONS = {0: "power", 1: "watchdog", 2: "software", 3: "pin", 4: "brown-out"}
 
 
 def status_name(status: int) -> str:
@@ -322,6 +322,8 @@ class Link:
     error_frames: int = 0
     on_event: Callable[[Event], None] | None = None
     max_block: int = BLOCK_MAX
+    begin_timeout: float = 5.0  # protocol.md section 5: flash erase
+    end_timeout: float = 10.0  # full table validation and commit
     bytes_sent: int = 0
     bytes_received: int = 0
 
@@ -391,28 +393,10 @@ class Link:
         return self.seq
 
     # ---- requests ----
-    def request(
-        self,
-        type_: int,
-        payload: bytes = b"",
-        timeout: float | None = None,
-        patience: float | None = None,
-    ) -> Frame:
-        """Send one command and wait for its reply, retransmitting on timeout or NAK.
-
-        `patience` (seconds) is for commands the board may take long to answer (UPLOAD_END
-        checks the whole table): retransmission goes on at the normal interval until then
-        (a retransmission reaching a busy board is answered from its reply cache)."""
+    def request(self, type_: int, payload: bytes = b"", timeout: float | None = None) -> Frame:
+        """Send one command and wait for its reply, retransmitting on timeout or NAK."""
         seq = self._next_seq()
-        if patience is None:
-            return self._exchange(type_, seq, payload, timeout or self.timeout)
-        t = timeout or self.timeout
-        saved = self.retries
-        self.retries = max(saved, int(patience / t) + 1)
-        try:
-            return self._exchange(type_, seq, payload, t)
-        finally:
-            self.retries = saved
+        return self._exchange(type_, seq, payload, timeout or self.timeout)
 
     def _exchange(self, type_: int, seq: int, payload: bytes, timeout: float) -> Frame:
         what = TYPE_NAMES.get(type_, f"type 0x{type_:02X}")
@@ -425,10 +409,12 @@ class Link:
 
     def _exchange_io(self, type_: int, seq: int, payload: bytes, timeout: float, what: str):
         wire = frame(type_, seq, payload)
-        for attempt in range(self.retries):
+        for attempt in range(self.retries + 1):
             if attempt:
                 self.retransmits += 1
-            self.send(wire)
+            # Before a retransmission a 0x00 ends any partial frame the board still holds,
+            # which would otherwise swallow the retransmitted one (protocol.md section 2).
+            self.send(b"\x00" + wire if attempt else wire)
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline:
                 for f in self._poll_frames():
@@ -445,7 +431,7 @@ class Link:
                             )
                         deadline = 0  # NAK: retransmit now
                         break
-        raise LinkTimeout(what, f"seq {seq}, {self.retries} attempts of {timeout:g} s")
+        raise LinkTimeout(what, f"seq {seq}, {self.retries + 1} attempts of {timeout:g} s")
 
     def pipeline(
         self,
@@ -491,6 +477,8 @@ class Link:
                 raise Stalled(replies[:acked])
             self.retransmits += sent - idx
             redone += sent - idx
+            if sent > idx:
+                self.send(b"\x00")  # end a partial frame before the retransmissions
             sent = idx
 
         while acked < len(commands):
@@ -634,7 +622,7 @@ class Link:
         top = max(1, min(block, self.max_block or BLOCK_MAX))
         size = top
         crc = struct.unpack("<I", table[-4:])[0]
-        f = self.request(UPLOAD_BEGIN, struct.pack("<II", len(table), crc), patience=5.0)
+        f = self.request(UPLOAD_BEGIN, struct.pack("<II", len(table), crc), self.begin_timeout)
         self.check(f, "upload begin")
         off = 0
         index = 0
@@ -671,7 +659,7 @@ class Link:
                     size = max(32, size // 2)
                 elif self.retransmits == re0 and size < top:
                     size = min(top, size * 2)
-        f = self.check(self.request(UPLOAD_END, patience=10.0), "upload end")
+        f = self.check(self.request(UPLOAD_END, timeout=self.end_timeout), "upload end")
         slot, crc_back, seq = struct.unpack_from("<BII", f.payload, 1)
         return {"slot": slot, "crc": crc_back, "sequence": seq}
 
