@@ -22,8 +22,6 @@ import time
 import tomllib
 from pathlib import Path
 
-import numpy as np
-
 from smadrive.boards import ROOT, TWIN_EXE
 from smadrive.errors import SimulationError, SmadriveError, TableRefusedError, TargetMissingError
 
@@ -133,6 +131,8 @@ def simulate(
         res["table"] = str(path)  # the twin saw a temporary copy of the compiled table
         res["scene"] = str(scene or DEFAULT_SCENE)
         if plot_dir is not None:
+            import numpy as np  # only for plots: the prediction itself needs no numpy
+
             prefix = plot_prefix or f"{Path(path).stem}-{pattern}"
             plots = plot_trajectory(
                 np.load(traj), Path(plot_dir), prefix, shell_particles(res["scene"]), res
@@ -154,10 +154,11 @@ def shell_particles(scene: str | Path) -> int:
         return 32
 
 
-def plot_trajectory(traj: np.ndarray, out_dir: Path, prefix: str, ns: int, res: dict) -> dict:
+def plot_trajectory(traj, out_dir: Path, prefix: str, ns: int, res: dict) -> dict:
     """Trajectory plot (ring centre x(t) and its path, ring outlines) and a ring animation
     (GIF with Pillow, else a PNG strip of snapshots). Returns {"trajectory": p, "ring": p}."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -196,6 +197,7 @@ def plot_trajectory(traj: np.ndarray, out_dir: Path, prefix: str, ns: int, res: 
 
 def _ring_animation(t, xs, ys, out_dir: Path, prefix: str, title: str) -> Path:
     import matplotlib.pyplot as plt
+    import numpy as np
     from matplotlib import animation
 
     frames = np.unique(np.linspace(0, len(t) - 1, min(len(t), 80)).astype(int))
