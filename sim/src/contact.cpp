@@ -118,6 +118,15 @@ void ComputeForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, co
   Vec& f = *out.f;
   f.setZero();
   for (int p = 0; p < m.n; ++p) f[2 * p + 1] -= m.mass[2 * p] * m.gravity;
+  if (out.drag > 0.0) {
+    for (int d = 0; d < 2 * m.n; ++d) f[d] -= out.drag * m.mass[d] * v[d];
+    if (out.jac) {
+      for (int p = 0; p < m.n; ++p) {
+        Mat2 c = out.h * out.drag * m.mass[2 * p] * Mat2::Identity();
+        AddBlock(m, *out.jac, p, p, c);
+      }
+    }
+  }
   out.contacts = 0;
   out.modes = 0;
   ShellForces(m, q, v, out);

@@ -20,9 +20,11 @@ struct ForceOut {
   Vec* xd_new = nullptr;   // implicit: x_d at the end of the step per segment
   std::vector<double>* jac = nullptr;
   double h = 0.0;
-  bool implicit = false;  // condensed coils (needs xd_new); jac may still be null
-  int contacts = 0;       // touching particles (diagnostics)
-  uint64_t modes = 0;     // hash of the non-smooth branches taken (contact, stick, slider, stops)
+  bool implicit = false;
+  double drag = 0.0;   // 1/s, settle-phase viscous drag on every particle (f = -drag m v)  //
+                       // condensed coils (needs xd_new); jac may still be null
+  int contacts = 0;    // touching particles (diagnostics)
+  uint64_t modes = 0;  // hash of the non-smooth branches taken (contact, stick, slider, stops)
   // Branch records: per coil segment (slider slides) and per shell particle (sticks). With
   // `freeze` set the branches are read from them instead of decided (Newton on a fixed active
   // set, against chattering); otherwise they are written.

@@ -18,6 +18,7 @@ void Simulator::StepSymplectic(State& s, double h) {
   ForceOut out;
   out.f = &ws_.f;
   out.xd_rate = &ws_.xd_rate;
+  out.drag = drag_;
   ComputeForces(m, s.q, s.v, s.xd, ws_.F, s.anchors, out);
   s.v += h * ws_.f.cwiseProduct(m.inv_mass);
   s.q += h * s.v;
@@ -29,6 +30,7 @@ void Simulator::StepRk4(State& s, double h) {
   ForceOut out;
   out.f = &ws_.f;
   out.xd_rate = &ws_.xd_rate;
+  out.drag = drag_;
   auto eval = [&](const Vec& q, const Vec& v, const Vec& xd, double tau, Vec& kq, Vec& kv,
                   Vec& kx) {
     ForceAt(tau, ws_.F);
@@ -66,6 +68,7 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
   out.jac = &ws_.jx;
   out.h = h;
   out.implicit = true;
+  out.drag = drag_;
   out.seg_mode = &ws_.seg_mode;
   out.stick_mode = &ws_.stick_mode;
   out.band = op.contact_band;

@@ -93,7 +93,8 @@ std::string ResultJson(const SceneDef& sc, const Simulator& sim, const RunResult
   o << ", \"com_start_mm\": [" << Num(1e3 * r.com_start[0]) << ", " << Num(1e3 * r.com_start[1])
     << "], \"com_end_mm\": [" << Num(1e3 * r.com_end[0]) << ", " << Num(1e3 * r.com_end[1]) << "]";
   o << ", \"coil_length_mm\": " << Arr(r.coil_len_end, 1e3)
-    << ", \"coil_natural_mm\": " << Arr(r.coil_len_natural, 1e3);
+    << ", \"coil_natural_mm\": " << Arr(r.coil_len_natural, 1e3)
+    << ", \"coil_tension_mN\": " << Arr(r.coil_tension_end, 1e3);
   std::vector<double> t, ek, eg, ee, et;
   for (const EnergySample& e : r.energy) {
     t.push_back(e.t);

@@ -77,13 +77,15 @@ Model CompileModel(const SceneDef& sc, const std::vector<std::string>& channel_n
   m.cp.k = cd.k / s;
   m.cp.b = cd.b / s;
   m.cp.c = cd.c / s;
+  m.cp.k_memory = cd.k_memory / s;
   m.cp.slider = cd.slider_limit;
   m.cp.d_on = cd.d_on;
   m.cp.d_off = cd.d_off;
   m.cp.f_max = cd.f_max;
   m.cp.stop_lo = cd.contraction_stop;
   m.cp.stop_hi = cd.extension_stop;
-  m.cp.cold_free = cd.cold_slider == ColdSlider::kFree;
+  m.cp.cold = cd.cold;
+  m.cp.active_in_dashpot = cd.active == ActiveForce::kDashpot;
 
   // Place the ring: lowest point `lift` above the terrain at init.x, along its normal.
   const int ns = sh.particles;
@@ -99,7 +101,7 @@ Model CompileModel(const SceneDef& sc, const std::vector<std::string>& channel_n
   }
   double lowest = 1e9;
   for (const Vec2& p : pos) lowest = std::min(lowest, p.y() - m.terrain.At(p.x()).h);
-  if (lowest < sc.init.lift) {
+  if (lowest < sc.init.lift - 1e-12) {
     Vec2 up(0, sc.init.lift - lowest);
     for (Vec2& p : pos) p += up;
     centre += up;

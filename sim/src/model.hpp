@@ -53,8 +53,10 @@ class Terrain {
 };
 
 struct CoilParams {  // per segment, after fidelity reduction
-  double k, b, c, slider, d_on, d_off, f_max;
-  bool stop_lo, stop_hi, cold_free;
+  double k, b, c, slider, d_on, d_off, f_max, k_memory;
+  bool stop_lo, stop_hi;
+  ColdMode cold;
+  bool active_in_dashpot;  // F in the dashpot branch (true) or across the segment
 };
 
 struct Model {

@@ -17,22 +17,29 @@ struct ShellDef {
   double b_bend = 0.0;       // N*m*s/rad, bending loss (not in the paper; option, default off)
 };
 
-// How a cold coil's dashpot behaves under tension (model-notes section 3.3).
-enum class ColdSlider { kHold, kFree };
+// How a cold coil's dashpot behaves (model-notes section 3.3): hold = eq. (4) as printed
+// (slides under compression, under tension only above B); free = slides both ways; recover =
+// re-extends under any tension, holds under compression (no creep).
+enum class ColdMode { kHold, kFree, kRecover };
+// Where the active force F of eq. (5) acts (model-notes 3.3): across the whole three-element
+// segment, or inside its dashpot branch (then x_v^init bounds the contraction).
+enum class ActiveForce { kParallel, kDashpot };
 
 // SMA coils (three-element model with slider, eq. 1-5), identical for all coils.
 struct CoilDef {
   int segments = 3;  // three-element segments per coil (4 particles: shell, 2 inner, centre)
-  double inner_mass = 0.05e-3;   // kg per inner particle
-  double centre_mass = 0.3e-3;   // kg, the shared centre particle
-  double k = 50.0;               // N/m per segment, Voigt spring
-  double b = 0.1;                // N*s/m per segment, Voigt dashpot
-  double c = 10.0;               // N*s/m per segment, series dashpot
+  double inner_mass = 0.05e-3;  // kg per inner particle
+  double centre_mass = 0.3e-3;  // kg, the shared centre particle
+  double k = 50.0;              // N/m per segment, Voigt spring
+  double b = 0.1;               // N*s/m per segment, Voigt dashpot
+  double c = 10.0;              // N*s/m per segment, series dashpot
+  double k_memory = 50.0;       // N/m per segment, cold coil pull back to x_d^init (cold = recover)
   double slider_limit = 0.0625;  // N, B of eq. (4): 62.5 mN reading (62.5 N is the literal one)
   double max_contraction = 0.5;  // fraction of a segment's length held by the series dashpot
   bool contraction_stop = true;  // series dashpot length >= 0 (x_v^init sets max contraction)
   bool extension_stop = true;    // series dashpot length <= its natural length
-  ColdSlider cold_slider = ColdSlider::kFree;  // cold coil re-extends under any tension
+  ColdMode cold = ColdMode::kRecover;
+  ActiveForce active = ActiveForce::kDashpot;  // kParallel lets a coil collapse at 600 mN
   double d_on = 0.150;                         // N/s, eq. (5) contraction force rate
   double d_off = 0.150;                        // N/s, eq. (5) relaxation force rate
   double f_max = 0.150;                        // N, eq. (5) maximum active force
@@ -64,7 +71,7 @@ struct TerrainDef {
 struct DriveDef {
   std::string table;    // path of a compiled v1 table (.bin), relative to the scene or tables dir
   std::string pattern;  // pattern name in the table
-  double settle = 0.2;  // s, time to settle on the ground before the pattern starts
+  double settle = 1.0;  // s, at rest on the ground (with options.settle_drag) before the pattern
   double duration = 10.0;  // s, simulated time from pattern start (metrics window)
 };
 
@@ -90,13 +97,14 @@ struct OptionsDef {
   double max_penetration = 0.005;  // m, deeper contact is reported
   double max_speed = 20.0;         // m/s, faster particles mean numerical blow-up: stop
   double traj_interval = 0.01;     // s, trajectory sampling
+  double settle_drag = 20.0;       // 1/s, viscous drag during drive.settle only (reaches rest)
 };
 
 // Initial placement and perturbations (for ensembles).
 struct InitDef {
   double x = 0.0;      // m, centre x
   double angle = 0.0;  // rad, ring rotation (positive: counter-clockwise)
-  double lift = 0.0;   // m, gap between the lowest particle and the ground
+  double lift = 0.0;   // m, gap between the lowest particle and the ground (< 0: pressed in)
 };
 
 struct SceneDef {

@@ -32,7 +32,7 @@ const Unit kUnits[] = {
     {"bend", "mN*m/rad", 1e-3}, {"bend_damping", "N*m*s/rad", 1.0},
     {"angle", "rad", 1.0},      {"angle", "deg", M_PI / 180.0},
     {"accel", "m/s^2", 1.0},    {"velocity", "m/s", 1.0},
-    {"velocity", "mm/s", 1e-3},
+    {"velocity", "mm/s", 1e-3}, {"rate", "1/s", 1.0},
 };
 
 const char* Example(const std::string& dim) {
@@ -48,6 +48,7 @@ const char* Example(const std::string& dim) {
   if (dim == "angle") return "\"20 deg\"";
   if (dim == "accel") return "\"9.81 m/s^2\"";
   if (dim == "velocity") return "\"1e-6 m/s\"";
+  if (dim == "rate") return "\"20 1/s\"";
   return "a quantity";
 }
 
@@ -229,18 +230,29 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.Quantity("coils.k", "stiffness", &co.k, 1e-6, 1e7);
   r.Quantity("coils.b", "damping", &co.b, 0.0, 1e4);
   r.Quantity("coils.c", "damping", &co.c, 1e-6, 1e6);
+  r.Quantity("coils.k_memory", "stiffness", &co.k_memory, 0.0, 1e7);
   r.Quantity("coils.slider_limit", "force", &co.slider_limit, 0.0, 1e6);
   r.Number("coils.max_contraction", &co.max_contraction, 0.0, 0.95);
   r.Bool("coils.contraction_stop", &co.contraction_stop);
   r.Bool("coils.extension_stop", &co.extension_stop);
   std::string cs;
-  if (r.String("coils.cold_slider", &cs)) {
+  if (r.String("coils.cold", &cs)) {
     if (cs == "free")
-      co.cold_slider = ColdSlider::kFree;
+      co.cold = ColdMode::kFree;
     else if (cs == "hold")
-      co.cold_slider = ColdSlider::kHold;
+      co.cold = ColdMode::kHold;
+    else if (cs == "recover")
+      co.cold = ColdMode::kRecover;
     else
-      r.Fail("coils.cold_slider", "expected \"free\" or \"hold\", got \"" + cs + "\"");
+      r.Fail("coils.cold", "expected \"recover\", \"free\" or \"hold\", got \"" + cs + "\"");
+  }
+  if (r.String("coils.active", &cs)) {
+    if (cs == "parallel")
+      co.active = ActiveForce::kParallel;
+    else if (cs == "dashpot")
+      co.active = ActiveForce::kDashpot;
+    else
+      r.Fail("coils.active", "expected \"parallel\" or \"dashpot\", got \"" + cs + "\"");
   }
   r.Quantity("coils.d_on", "force_rate", &co.d_on, 0.0, 1e3);
   r.Quantity("coils.d_off", "force_rate", &co.d_off, 0.0, 1e3);
@@ -317,10 +329,11 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.Quantity("options.max_penetration", "length", &op.max_penetration, 1e-6, 1.0);
   r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
   r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
+  r.Quantity("options.settle_drag", "rate", &op.settle_drag, 0.0, 1e4);
 
   r.Quantity("init.x", "length", &sc.init.x, -10.0, 10.0);
   r.Quantity("init.angle", "angle", &sc.init.angle, -7.0, 7.0);
-  r.Quantity("init.lift", "length", &sc.init.lift, 0.0, 1.0);
+  r.Quantity("init.lift", "length", &sc.init.lift, -0.5 * sc.shell.radius, 1.0);
 
   r.CheckAllUsed();
   return sc;

@@ -161,6 +161,7 @@ RunResult Simulator::Run(bool record_traj) {
     }
     DriveInterval iv;
     next_merged(iv);
+    drag_ = started ? 0.0 : op.settle_drag;
     if (started && iv.step_start) sample_energy();
     double dur = std::min(iv.duration, t_end - s.t);
     if (dur <= 0) break;
@@ -268,6 +269,12 @@ RunResult Simulator::Run(bool record_traj) {
     for (int g = c.seg0; g < c.seg0 + c.nseg; ++g)
       len += (P(s.q, m.segs[g].j) - P(s.q, m.segs[g].i)).norm();
     res.coil_len_end.push_back(len);
+    const CoilSeg& sg = m.segs[c.seg0];
+    Vec2 d = P(s.q, sg.j) - P(s.q, sg.i);
+    double x = d.norm();
+    double xdot = (P(s.v, sg.j) - P(s.v, sg.i)).dot(d / x);
+    res.coil_tension_end.push_back(
+        CoilSegment(m.cp, sg, x, xdot, s.xd[c.seg0], s.force[&c - &m.coils[0]]).tension);
     res.coil_len_natural.push_back(c.length);
   }
   if (!res.valid) {

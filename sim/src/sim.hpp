@@ -33,6 +33,7 @@ struct RunResult {
   std::vector<double> xd_end;  // series dashpot lengths at the end (m)
   std::vector<double> xd_natural;
   std::vector<double> coil_len_end, coil_len_natural;  // m
+  std::vector<double> coil_tension_end;                // N, first segment, at the end
   uint32_t table_crc = 0;
 };
 
@@ -67,8 +68,9 @@ class Simulator {
   Drive drive_;
   Model model_;
   Workspace ws_;
-  Vec F0_, rate_;   // per coil, at the start of the current interval
-  double tau_ = 0;  // time into the current interval at the start of the step
+  Vec F0_, rate_;    // per coil, at the start of the current interval
+  double tau_ = 0;   // time into the current interval at the start of the step
+  double drag_ = 0;  // 1/s, settle drag (0 once the pattern runs)
 };
 
 std::string ResolveTable(const SceneDef& scene, const std::string& tables_dir);
