@@ -6,6 +6,9 @@
 
 typedef void (*cm_vector)(void);
 
+/* Word the reset handler fills the unused stack with (stack high-water measurement). */
+#define CM_STACK_PAINT 0x57AC57ACu
+
 /* Port: drive every channel pin low. Called first thing at reset and from fault handlers, so it
    must use peripheral registers and constants only (no .data/.bss, which may not be set up). */
 void cm_port_pins_off_at_reset(void);

@@ -5,7 +5,7 @@
 #include "cm_startup.h"
 
 /* Symbols from the port's linker script. */
-extern uint32_t _sidata[], _sdata[], _edata[], _sbss[], _ebss[], _estack[];
+extern uint32_t _sidata[], _sdata[], _edata[], _sbss[], _ebss[], _sstack[], _estack[];
 
 int main(void);
 
@@ -53,6 +53,12 @@ void Reset_Handler(void) {
   SCB_CPACR |= SCB_CPACR_CP10_CP11_FULL;
   cm_dsb();
   cm_isb();
+
+  /* Paint the unused stack so its high-water mark can be read later (bench/firmware_stack.sh):
+     from the bottom up to 64 bytes below the live frame. */
+  uint32_t sp;
+  __asm volatile("mov %0, sp" : "=r"(sp));
+  for (volatile uint32_t *p = _sstack; (uint32_t)(uintptr_t)p < sp - 64u; p++) *p = CM_STACK_PAINT;
 
   /* Word loops written with volatile so the compiler cannot turn them into library calls. */
   volatile uint32_t *dst = _sdata;

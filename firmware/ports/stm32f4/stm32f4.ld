@@ -55,6 +55,7 @@ SECTIONS
 
   .stack (NOLOAD) : ALIGN(8)
   {
+    _sstack = .; /* painted at reset: bench/firmware_stack.sh reads the high-water mark */
     . += 8K;
     _estack = .;
   } > RAM

@@ -60,6 +60,7 @@ SECTIONS
 
   .stack (NOLOAD) : ALIGN(8)
   {
+    _sstack = .;
     . += 512K;
     _estack = .;
   } > RAM
