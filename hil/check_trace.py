@@ -69,8 +69,8 @@ def main() -> int:
                     break
             print(f"  got {len(got)} edges, want {len(want)}")
             return 1
-        print(f"{channels} channels: {len(got)} edges, max error 0 ticks")
-        worst = max(worst, 0)
+        # equal lists: every edge at exactly its scheduled tick
+        print(f"{channels} channels: {len(got)} edges, all at their scheduled tick")
     print(f"edge timing error: {worst} ticks")
     return 0
 

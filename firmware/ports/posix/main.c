@@ -21,7 +21,7 @@ static void usage(void) {
           "usage: sma_posix --flash FILE [--pty PATH] [--channels 9|22] [--virtual-time]\n"
           "                 [--trace FILE] [--exit-after-ticks N] [--install TABLE.bin]\n"
           "                 [--run INDEX] [--telemetry-stdout] [--power-cut-after-bytes N]\n"
-          "                 [--reset-reason power|watchdog|software|pin]\n"
+          "                 [--reset-reason power|watchdog|software|pin] [--hang-after-ticks N]\n"
           "see docs/firmware.md\n");
   exit(2);
 }
@@ -81,7 +81,7 @@ int main(int argc, char **argv) {
   const char *pty = NULL, *flash = NULL, *trace = NULL, *inst = NULL;
   int channels = 9, virt = 0, run = -1;
   long power_cut = -1;
-  unsigned long long exit_after = 0;
+  unsigned long long exit_after = 0, hang_after = 0;
   hal_reset_reason_t reason = HAL_RESET_POWER_ON;
   const sma_board *board;
   uint32_t tick = 0;
@@ -111,6 +111,8 @@ int main(int argc, char **argv) {
       channels = atoi(v);
     } else if (strcmp(a, "--exit-after-ticks") == 0) {
       exit_after = strtoull(v, NULL, 10);
+    } else if (strcmp(a, "--hang-after-ticks") == 0) {
+      hang_after = strtoull(v, NULL, 10);
     } else if (strcmp(a, "--install") == 0) {
       inst = v;
     } else if (strcmp(a, "--run") == 0) {
@@ -173,6 +175,10 @@ int main(int argc, char **argv) {
     sma_fw_poll(&fw);
     posix_io_pump();
     if (exit_after != 0u && tick >= exit_after) break;
+    if (hang_after != 0u && tick >= hang_after) {
+      fprintf(stderr, "sma_posix: --hang-after-ticks: main loop hangs now\n");
+      for (;;) pause(); /* a hung loop: only the watchdog gets us out */
+    }
     if (virt) {
       /*
        * Virtual time: one tick per pass, but time stands still while output is waiting (so
