@@ -200,7 +200,7 @@ def _ring_animation(t, xs, ys, out_dir: Path, prefix: str, title: str) -> Path:
     import numpy as np
     from matplotlib import animation
 
-    frames = np.unique(np.linspace(0, len(t) - 1, min(len(t), 80)).astype(int))
+    frames = np.unique(np.linspace(0, len(t) - 1, min(len(t), 50)).astype(int))
     pad = 25.0
     x0, x1 = xs.min() - pad * 0.4, xs.max() + pad * 0.4
     y1 = ys.max() + pad * 0.4
@@ -228,7 +228,7 @@ def _ring_animation(t, xs, ys, out_dir: Path, prefix: str, title: str) -> Path:
 
         anim = animation.FuncAnimation(fig, draw, frames=frames, blit=True)
         path = out_dir / f"{prefix}-ring.gif"
-        anim.save(path, writer=animation.PillowWriter(fps=12))
+        anim.save(path, writer=animation.PillowWriter(fps=8))
         plt.close(fig)
         return path
     snaps = frames[:: max(1, len(frames) // 8)]
