@@ -6,7 +6,11 @@ set(SMA_STM32_BOARD "smadrive-22" CACHE STRING "Built-in board of the stm32f4 im
 
 add_executable(smadrive-stm32f4 ${CMAKE_CURRENT_LIST_DIR}/stm32_port.c)
 target_include_directories(smadrive-stm32f4 PRIVATE ${CMAKE_CURRENT_LIST_DIR} ${SMA_CORE_INCLUDE})
-target_compile_definitions(smadrive-stm32f4 PRIVATE SMA_STM32_BOARD="${SMA_STM32_BOARD}")
+# 115200 is the hal contract; 22-channel edge telemetry at a 10 ms PWM period needs ~35 kB/s,
+# more than 115200 baud carries (the core reports the loss): raise it with -DSMA_STM32_BAUD=921600.
+set(SMA_STM32_BAUD 115200 CACHE STRING "USART1 baud rate of the stm32f4 image")
+target_compile_definitions(smadrive-stm32f4 PRIVATE SMA_STM32_BOARD="${SMA_STM32_BOARD}"
+                           SMA_STM32_BAUD=${SMA_STM32_BAUD}u)
 # GNU C for the range designator of the vector table.
 set_target_properties(smadrive-stm32f4 PROPERTIES C_EXTENSIONS ON)
 target_compile_options(smadrive-stm32f4 PRIVATE ${SMA_WARNINGS})

@@ -17,7 +17,10 @@
 #ifndef SMA_STM32_BOARD
 #define SMA_STM32_BOARD "smadrive-22"
 #endif
-#define ST_UART_BAUD 115200u
+#ifndef SMA_STM32_BAUD
+#define SMA_STM32_BAUD 115200u /* hal_uart.h: 115200 8N1 on real ports */
+#endif
+#define ST_UART_BAUD SMA_STM32_BAUD
 
 void TIM2_IRQHandler(void);
 void USART1_IRQHandler(void);
