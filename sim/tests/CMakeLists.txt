@@ -24,3 +24,12 @@ foreach(src ${SMATWIN_TESTS})
   add_dependencies(${target} smatwin_test_tables)
   add_test(NAME ${target} COMMAND ${target})
 endforeach()
+
+# The CLI contract through the Python subprocess API (needs the venv from scripts/setup).
+if(EXISTS ${SMA_ROOT}/.venv/bin/python)
+  add_test(NAME sim_python_cli
+    COMMAND ${SMA_ROOT}/.venv/bin/python -m pytest -q -p no:cacheprovider
+            ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(sim_python_cli PROPERTIES ENVIRONMENT
+    "SMATWIN=$<TARGET_FILE:smatwin>;SMATWIN_TEST_TABLES=${SMATWIN_TEST_TABLES}")
+endif()
