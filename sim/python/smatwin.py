@@ -61,7 +61,9 @@ def _args(
 
 
 def _call(cmd: list[str], timeout: float) -> dict:
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(
+        cmd, check=False, capture_output=True, text=True, timeout=timeout
+    )
     if proc.returncode != 0:
         raise TwinError(proc.stderr.strip() or f"smatwin exited with {proc.returncode}")
     return json.loads(proc.stdout)
@@ -84,9 +86,22 @@ def run(scene, *, traj: bool = False, timeout: float = 600.0, **kw) -> dict:
 
 
 def ensemble(
-    scene, *, n: int = 8, spread_angle="0.5 deg", spread_start="20 ms", timeout=1800.0, **kw
+    scene,
+    *,
+    n: int = 8,
+    spread_angle="0.5 deg",
+    spread_start="20 ms",
+    timeout=1800.0,
+    **kw,
 ) -> dict:
     """Run n perturbed starts (ring angle and start time) and return the spread of the metrics."""
     cmd = [str(executable()), "ensemble"] + _args(scene, **kw)
-    cmd += ["--n", str(n), "--spread-angle", spread_angle, "--spread-start", spread_start]
+    cmd += [
+        "--n",
+        str(n),
+        "--spread-angle",
+        spread_angle,
+        "--spread-start",
+        spread_start,
+    ]
     return _call(cmd, timeout)

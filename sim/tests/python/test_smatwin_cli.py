@@ -10,9 +10,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT / "sim" / "python"))
-import smatwin  # noqa: E402
+import smatwin
 
-TABLES = Path(os.environ.get("SMATWIN_TEST_TABLES", ROOT / "build/host/sim/tests/tables"))
+TABLES = Path(
+    os.environ.get("SMATWIN_TEST_TABLES", ROOT / "build/host/sim/tests/tables")
+)
 SCENE = ROOT / "sim" / "scenes" / "bf-crawl.toml"
 CRAWL = str(TABLES / "test-crawl-0.6.bin")
 
@@ -29,7 +31,14 @@ def built():
 
 def test_run_prints_one_json_object_with_the_agreed_keys():
     r = smatwin.run(SCENE, table=CRAWL, duration="2 s", dt="5 ms")
-    for key in ("distance_mm", "jump_height_mm", "clearance_mm", "sim_s", "wall_s", "steps"):
+    for key in (
+        "distance_mm",
+        "jump_height_mm",
+        "clearance_mm",
+        "sim_s",
+        "wall_s",
+        "steps",
+    ):
         assert isinstance(r[key], (int, float)), key
     assert isinstance(r["warnings"], list)
     assert r["valid"] is True
@@ -47,7 +56,9 @@ def test_trajectory_is_a_numpy_array_of_particles_over_time():
     assert np.all(np.diff(a[:, 0]) > 0)
     xy = a[-1, 1:].reshape(-1, 2)
     radius = np.linalg.norm(xy[:32] - xy[:32].mean(axis=0), axis=1)
-    assert np.all((radius > 0.010) & (radius < 0.030))  # a ring of radius 20 mm, sagging
+    assert np.all(
+        (radius > 0.010) & (radius < 0.030)
+    )  # a ring of radius 20 mm, sagging
 
 
 def test_bad_scene_key_is_an_error_naming_it():
@@ -65,4 +76,6 @@ def test_explicit_step_far_too_large_is_reported_not_returned():
 def test_ensemble_reports_a_spread():
     r = smatwin.ensemble(SCENE, table=CRAWL, duration="2 s", dt="10 ms", n=3)
     assert r["n"] == 3 and len(r["runs"]) == 3
-    assert r["distance_mm"]["min"] <= r["distance_mm"]["mean"] <= r["distance_mm"]["max"]
+    assert (
+        r["distance_mm"]["min"] <= r["distance_mm"]["mean"] <= r["distance_mm"]["max"]
+    )
