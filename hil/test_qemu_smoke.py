@@ -130,5 +130,6 @@ def test_power_cut_during_an_upload_keeps_the_previous_table(qemu):
     info = link2.identify()
     assert info["crc"] == crc_of(old)
     # The old table still runs.
-    link2.run("walk")
-    assert link2.status()["state"] in ("running", "idle")
+    link2.run("loop")
+    assert link2.status()["state"] == "running"
+    link2.stop()
