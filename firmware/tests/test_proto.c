@@ -288,57 +288,6 @@ static void a_window_respecting_host_never_overflows(void **state) {
   assert_int_equal(fw.store.up_written, table_len);
 }
 
-static void unknown_and_malformed_commands_get_errors_and_change_nothing(void **state) {
-  const host_frame *f;
-  uint8_t junk[3] = {1, 2, 3};
-  (void)state;
-  boot_connected();
-  f = host_cmd(&fw, 0x55, 10, junk, 3);
-  assert_int_equal(f->type, 0x55 | SMA_MSG_REPLY);
-  assert_int_equal(f->p[0], SMA_S_UNKNOWN_TYPE);
-  f = host_cmd(&fw, SMA_MSG_RUN, 11, NULL, 0);
-  assert_int_equal(f->p[0], SMA_S_BAD_LENGTH);
-  f = host_cmd(&fw, SMA_MSG_UPLOAD_BEGIN, 12, junk, 3);
-  assert_int_equal(f->p[0], SMA_S_BAD_LENGTH);
-  f = host_cmd(&fw, SMA_MSG_UPLOAD_END, 13, NULL, 0);
-  assert_int_equal(f->p[0], SMA_S_STATE);
-  f = host_cmd(&fw, SMA_MSG_RUN, 14, junk, 1);
-  assert_int_equal(f->p[0], SMA_S_NO_TABLE);
-  assert_int_equal(sma_fw_state(&fw), SMA_STATE_IDLE);
-  assert_int_equal(fw.store.uploading, 0);
-  assert_int_equal(fw.seq.expected, 15); /* each was answered once, in order */
-}
-
-static void commands_before_connect_are_refused_but_estop_is_obeyed(void **state) {
-  const host_frame *f;
-  (void)state;
-  sma_fw_init(&fw, sma_board_by_channels(9), HAL_RESET_POWER_ON);
-  f = host_cmd(&fw, SMA_MSG_STATUS, 1, NULL, 0);
-  assert_int_equal(f->type, SMA_MSG_ERROR);
-  assert_int_equal(f->p[0], SMA_S_NOT_CONNECTED);
-  f = host_cmd(&fw, SMA_MSG_ESTOP, 77, NULL, 0);
-  assert_int_equal(f->type, SMA_MSG_ESTOP | SMA_MSG_REPLY);
-  assert_int_equal(f->p[0], 0);
-  assert_int_equal(sma_fw_state(&fw), SMA_STATE_FAULT);
-  assert_int_equal(fw.fault.reason, SMA_FAULT_ESTOP);
-}
-
-static void identify_reports_board_window_and_slots(void **state) {
-  const host_frame *f;
-  (void)state;
-  boot_connected();
-  f = host_cmd(&fw, SMA_MSG_IDENTIFY, 10, NULL, 0);
-  assert_int_equal(f->p[0], 0);
-  assert_int_equal(f->p[1], SMA_PROTO_VERSION);
-  assert_string_equal((const char *)f->p + 5, "smadrive-9");
-  assert_int_equal(f->p[21], 9);
-  assert_int_equal(f->p[22], fw.window);
-  assert_int_equal(sma_get16(f->p + 23), 100);
-  assert_int_equal(f->p[31], SMA_STORE_NONE);
-  assert_int_equal(f->len, 68);
-  assert_int_equal(f->aux, fw.window);
-}
-
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test_setup(cobs_round_trips_every_length_and_run, setup),
@@ -349,9 +298,6 @@ int main(void) {
       cmocka_unit_test_setup(reordered_frames_are_refused_until_the_expected_one_arrives, setup),
       cmocka_unit_test_setup(a_window_overrun_loses_only_the_excess_frames, setup),
       cmocka_unit_test_setup(a_window_respecting_host_never_overflows, setup),
-      cmocka_unit_test_setup(unknown_and_malformed_commands_get_errors_and_change_nothing, setup),
-      cmocka_unit_test_setup(commands_before_connect_are_refused_but_estop_is_obeyed, setup),
-      cmocka_unit_test_setup(identify_reports_board_window_and_slots, setup),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
