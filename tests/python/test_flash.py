@@ -214,3 +214,63 @@ def test_info_prints_the_identify_reply(posix_board):
     assert "smadrive-9, 9 channels" in r.output and "table      none" in r.output
     d = json.loads(cli("info", "--port", posix_board.serial_url, "--json").output)
     assert d["channels"] == 9 and d["crc"] is None and d["status"]["state"] == "idle"
+
+
+class NoisyPort:
+    """A real port behind a line that drops, flips and duplicates 1 % of the bytes (a third
+    each), both ways."""
+
+    def __init__(self, port, seed: int):
+        import random
+
+        self.port = port
+        self.rng = random.Random(seed)
+
+    def _noise(self, data: bytes) -> bytes:
+        out = bytearray()
+        for b in data:
+            r = self.rng.random()
+            if r < 0.0033:
+                continue
+            if r < 0.0067:
+                b ^= 1 << self.rng.randrange(8)
+            out.append(b)
+            if r > 0.9967:
+                out.append(b)
+        return bytes(out)
+
+    @property
+    def in_waiting(self) -> int:
+        return self.port.in_waiting
+
+    def read(self, n: int) -> bytes:
+        return self._noise(self.port.read(n))
+
+    def write(self, data: bytes) -> int:
+        return self.port.write(self._noise(data))
+
+    def close(self) -> None:
+        self.port.close()
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_upload_through_a_noisy_line_completes_and_is_exactly_the_table(posix_board, seed):
+    import serial
+
+    from smadrive import protocol as pr
+
+    data = small_table(steps=120)  # 2.9 kB: a dozen blocks
+    port = NoisyPort(serial.serial_for_url(posix_board.serial_url, timeout=0.01), seed)
+    link = pr.Link(port, timeout=0.1, retries=20)
+    for _ in range(20):
+        try:
+            link.connect()
+            break
+        except pr.LinkTimeout:
+            continue
+    res = link.upload(data)
+    assert res["crc"] == crc(data)
+    port.close()
+    with connect(posix_board) as s:  # a clean line: the board holds exactly that table
+        info = s.info()
+        assert info.crc == crc(data) and info.slots[info.active_slot]["length"] == len(data)

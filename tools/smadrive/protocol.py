@@ -417,7 +417,15 @@ class Link:
             self.send(b"\x00" + wire if attempt else wire)
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline:
-                for f in self._poll_frames():
+                bad = self.bad_frames
+                frames = self._poll_frames()
+                if self.bad_frames != bad and not any(
+                    f.type == (type_ | REPLY) and f.seq == seq for f in frames
+                ):
+                    # A damaged frame arrived: most likely our reply. Asking again now costs
+                    # a duplicate (answered from the board's cache); waiting costs the timeout.
+                    frames.append(Frame(ERROR, seq, 0, b"\x40"))
+                for f in frames:
                     if f.type == (type_ | REPLY) and f.seq == seq:
                         return f
                     if f.type == ERROR:
@@ -486,7 +494,15 @@ class Link:
                 t, p = commands[sent]
                 self.send(frame(t, seqs[sent], p))
                 sent += 1
-            for f in self._poll_frames():
+            bad = self.bad_frames
+            frames = self._poll_frames()
+            if self.bad_frames != bad and acked < sent:
+                # A damaged frame: perhaps a lost reply. Resend from the oldest unacknowledged
+                # now rather than after the timeout (duplicates are answered from the cache).
+                frames.append(Frame(ERROR, seqs[acked], 0, b"\x40"))
+            for f in frames:
+                if acked == len(commands):
+                    break  # all acknowledged: what else arrived (a stale ERROR) is moot
                 if f.type == ERROR:
                     self.error_frames += 1
                     if f.status == 69:
