@@ -27,6 +27,7 @@ void USART1_IRQHandler(void);
 
 /* ---------------------------------------------------------------- vectors */
 
+#ifndef SMA_STM32_FAKE_PERIPH /* the register tests link the port into an mps2 image */
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Woverride-init"
 __attribute__((section(".isr_vector.irq"), used))
@@ -36,6 +37,7 @@ const cm_vector st_irq_vectors[STM32F4_IRQ_COUNT] = {
     [IRQ_USART1] = USART1_IRQHandler,
 };
 #pragma GCC diagnostic pop
+#endif
 
 /* ---------------------------------------------------------------- channel map */
 
@@ -453,13 +455,16 @@ void hal_critical_exit(uint32_t state) { cm_irq_restore(state); }
 
 /* A fault: the pins are already low; report the reset that follows like a watchdog reset so the
    core boots with a fault latched. */
+#ifndef SMA_STM32_FAKE_PERIPH /* the test harness reports faults itself */
 void cm_port_fatal(uint32_t exception) {
   (void)exception;
   reset_note = RESET_MAGIC | HAL_RESET_WATCHDOG;
 }
+#endif
 
 /* ---------------------------------------------------------------- boot */
 
+#ifndef SMA_STM32_FAKE_PERIPH
 int main(void) {
   /* 1. pins were driven low by Reset_Handler before anything else. */
   reset_reason = read_reset_reason();
@@ -484,3 +489,4 @@ int main(void) {
     sma_fw_poll(&fw);
   }
 }
+#endif

@@ -5,7 +5,14 @@
 
 #include <stdint.h>
 
+#ifdef SMA_STM32_FAKE_PERIPH
+/* Register-level unit tests (firmware/tests/target/test_stm32_regs.c) run this port on the mps2
+   with the APB/AHB1 peripheral space 0x4000_0000-0x4002_3FFF redirected into a RAM array. */
+extern uint8_t st_fake_periph[0x24000];
+#define ST_REG(addr) (*(volatile uint32_t *)(void *)(st_fake_periph + ((addr)-0x40000000u)))
+#else
 #define ST_REG(addr) (*(volatile uint32_t *)(addr))
+#endif
 
 /* ---- RCC (RM0090 6.3), base 0x4002 3800 */
 #define RCC_BASE 0x40023800u

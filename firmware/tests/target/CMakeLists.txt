@@ -92,3 +92,18 @@ sma_cortexm_image(target_test_mps2_watchdog ${CMAKE_CURRENT_LIST_DIR}/mps2_test.
 add_test(NAME qemu_test_mps2_watchdog
          COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_mps2_watchdog>)
 set_tests_properties(qemu_test_mps2_watchdog PROPERTIES TIMEOUT 120 LABELS qemu)
+
+# The stm32f4 port's register values, with its peripheral space redirected into RAM.
+set(SMA_STM32_DIR ${CMAKE_CURRENT_LIST_DIR}/../../ports/stm32f4)
+add_executable(target_test_stm32_regs ${CMAKE_CURRENT_LIST_DIR}/test_stm32_regs.c
+                                      ${SMA_STM32_DIR}/stm32_port.c)
+target_include_directories(target_test_stm32_regs BEFORE PRIVATE ${CMAKE_CURRENT_LIST_DIR}
+                           ${SMA_STM32_DIR} ${SMA_CORE_INCLUDE})
+target_compile_definitions(target_test_stm32_regs PRIVATE SMA_STM32_FAKE_PERIPH=1)
+set_target_properties(target_test_stm32_regs PROPERTIES C_EXTENSIONS ON)
+target_compile_options(target_test_stm32_regs PRIVATE -Wall -Wextra -Wno-unused-function)
+target_link_libraries(target_test_stm32_regs PRIVATE sma_target_harness)
+sma_cortexm_image(target_test_stm32_regs ${CMAKE_CURRENT_LIST_DIR}/mps2_test.ld)
+add_test(NAME qemu_test_stm32_regs
+         COMMAND ${SMA_QEMU_ARM} ${SMA_QEMU_TEST_ARGS} -kernel $<TARGET_FILE:target_test_stm32_regs>)
+set_tests_properties(qemu_test_stm32_regs PROPERTIES TIMEOUT 120 LABELS qemu)
