@@ -104,6 +104,9 @@ def test_run_on_a_board_in_fault_says_so_and_how_to_clear(posix_board, tmp_path)
     r = cli("run", "P0", "--port", port)
     assert r.exit_code == ExitCode.BOARD_FAULT == 6
     assert "fault latched" in r.output and "smadrive clear" in r.output
+    r = cli("flash", t, "--port", port, "--force", "--no-progress")  # allowed, fault stays
+    assert r.exit_code == 0 and "fault ESTOP is still latched" in r.output
+    assert cli("run", "P0", "--port", port).exit_code == ExitCode.BOARD_FAULT
     r = cli("clear", "--port", port)
     assert r.exit_code == 0 and "ESTOP cleared" in r.output
     r = cli("run", "P0", "--port", port, "--for", "0.2s")

@@ -105,6 +105,7 @@ class FlashResult:
     wire_bytes: int = 0  # bytes sent on the link for the upload, framing included
     retransmits: int = 0
     stopped_run: bool = False  # a running pattern was stopped before the upload
+    fault: str | None = None  # a fault latched on the board (flashing does not clear it)
 
 
 @dataclass
@@ -256,6 +257,7 @@ class Session:
         if not force and info.crc == table.crc:
             return FlashResult(table.crc, len(data), True, info.active_slot, 0.0)
         st = self.status()
+        fault = str(st["fault"]) if st["state"] == "fault" else None
         stopped = False
         if st["state"] == "running":
             self.stop()
@@ -307,6 +309,7 @@ class Session:
             wire,
             self.link.retransmits - re0,
             stopped,
+            fault,
         )
 
     def _after_failure(self, new_crc: int, old: str) -> str:

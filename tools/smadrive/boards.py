@@ -336,7 +336,8 @@ def _start_twin(address: str, opts: dict[str, str]) -> OpenBoard:
     channels = _channels(opts, address)
     b = OpenBoard(address, "twin", "", channels=channels, virtual_time=True)
     b.tmpdir = tempfile.TemporaryDirectory(prefix="smadrive-twin-")
-    extra = ["--channels", str(channels)]
+    # Only what the address asks for: `smatwin serve --tcp PORT` is the agreed interface.
+    extra = ["--channels", str(channels)] if "channels" in opts else []
     if opts.get("scene"):
         extra += ["--scene", str(Path(opts["scene"]).resolve())]
     if _flag(opts, "pty"):

@@ -63,3 +63,9 @@ def command(file, port, patterns, step, force, no_verify, progress) -> None:
             f"{', verified' if not no_verify else ''}"
             f"{'; a running pattern was stopped first' if r.stopped_run else ''}"
         )
+        if r.fault:
+            click.echo(
+                f"note: fault {r.fault} is still latched: nothing runs until "
+                f"`smadrive clear --port {port}`",
+                err=True,
+            )

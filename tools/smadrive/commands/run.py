@@ -33,6 +33,12 @@ def command(pattern, port, for_, file) -> None:
             click.echo(f"{file}: {'already on the board' if r.skipped else 'flashed'}")
         idx = board.run(target)
         click.echo(f"{port}: running pattern {idx} ({pattern})")
+        if not duration and board.board.kind != "serial":
+            click.echo(
+                f"note: {port} is an emulated board started for this command: it ends with "
+                "it (give --for TIME to watch it run)",
+                err=True,
+            )
         if duration:
             t_end = time.monotonic() + duration
             while time.monotonic() < t_end:
