@@ -7,6 +7,7 @@ import time
 import click
 
 from smadrive.commands.boardopts import handles_errors, port_option
+from smadrive.errors import Interrupted
 
 
 @click.command("run")
@@ -41,9 +42,13 @@ def command(pattern, port, for_, file) -> None:
             )
         if duration:
             t_end = time.monotonic() + duration
-            while time.monotonic() < t_end:
-                board.link.poll(min(0.1, max(0.0, t_end - time.monotonic())))
-                board.link.events.clear()
+            try:
+                while time.monotonic() < t_end:
+                    board.link.poll(min(0.1, max(0.0, t_end - time.monotonic())))
+                    board.link.events.clear()
+            except KeyboardInterrupt:
+                board.stop()  # the coils must not go on heating after the user gave up
+                raise Interrupted(f"{port}: run {pattern} interrupted by Ctrl-C: stopped") from None
             board.stop()
             st = board.status()
             click.echo(f"{port}: stopped after {duration:g} s, state {st['state']}")
