@@ -143,8 +143,19 @@ def timing_diagram(
         or f"{pat.name}: {len(table.pattern_steps(p))} steps, {cycle:g} s per cycle, "
         f"repeat {rep} (table crc 0x{table.crc:08X})",
         fontsize=10,
+        loc="left",
+        pad=18,
     )
-    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    # Above the axes, not inside: inside it would hide the bars of the top rows.
+    ax.legend(
+        handles=handles,
+        loc="lower right",
+        bbox_to_anchor=(1.0, 1.0),
+        ncol=len(handles),
+        fontsize=8,
+        frameon=False,
+    )
+    ax.set_axisbelow(True)
     ax.grid(axis="x", color="0.92", lw=0.5)
     fig.tight_layout()
     out = Path(out)
