@@ -126,7 +126,7 @@ def table_text(cells: list[Cell]) -> str:
     )
     if best is not None:
         lines.append(f"best: {best.pattern} at {best.step_s:g} s: {best.distance_mm:.1f} mm")
-    if any(not c.valid for c in cells):
+    if any(not c.valid and c.error is None for c in cells):
         lines.append("* the twin marked the run not valid (see the CSV's warnings)")
     if any(c.refused for c in cells):
         lines.append("refused: the table breaks a coil limit at that step (board would refuse)")
@@ -178,11 +178,18 @@ def plot_cells(cells: list[Cell], out: Path, duration: float) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
-    for p in dict.fromkeys(c.pattern for c in cells):
+    styles = [("o", "-"), ("s", "--"), ("^", ":"), ("D", "-."), ("v", "-")]
+    for k, p in enumerate(dict.fromkeys(c.pattern for c in cells)):
+        marker, line = styles[k % len(styles)]
         pts = [(c.step_s, c.distance_mm) for c in cells if c.pattern == p and c.valid]
         if pts:
             xs, ys = zip(*pts, strict=True)
-            ax.plot(xs, ys, marker="o", label=p)
+            (h,) = ax.plot(xs, ys, marker=marker, ls=line, label=p, mfc="none")
+            refused = [c.step_s for c in cells if c.pattern == p and c.refused]
+            if refused:  # where the table breaks a coil limit: no run, a board refuses it
+                ax.plot(refused, [0] * len(refused), "x", color=h.get_color(), ms=8)
+    if any(c.refused for c in cells):
+        ax.plot([], [], "x", color="0.3", label="refused (breaks a limit)")
     ax.set_xlabel("step interval [s]")
     ax.set_ylabel(f"distance in {duration:g} s [mm]")
     ax.set_title("crawl distance by pattern and step interval (twin)", fontsize=10)
