@@ -110,12 +110,23 @@ def test_twin_address_starts_smatwin_serve_on_a_tcp_port_and_stops_it(tmp_path):
 
 
 @needs_qemu
-def test_qemu_address_boots_the_m4_image_and_stops_qemu_on_close():
+def test_qemu_board_flashes_runs_and_records_tick_exact_edges(tmp_path):
+    from smadrive.protocol import expected_edges
+
+    table = small_table()
     with api.connect("qemu://?channels=9") as s:
         info = s.info()
         assert info.board == "smadrive-9" and info.max_table == 13292
+        assert s.flash(table).crc == s.info().crc
+        rec = s.record(tmp_path / "q.jsonl", 0.1, pattern="P0")
         proc = s.board.proc
-    assert proc.poll() is not None
+    assert proc.poll() is not None, "QEMU must be stopped on close"
+    _, events = api.read_record(rec.path)
+    start = next(e for e in events if e["kind"] == "run" and e["a"] == 1)
+    got = [(e["tick"], e["channel"], e["a"]) for e in events if e["kind"] == "edge"]
+    end = start["tick"] + 9 * 100  # 3 cycles of steps of 1 + 2 periods of 100 ticks
+    want = [e for e in expected_edges(table, 0, start["tick"], 9) if e[0] < end]
+    assert len(want) > 10 and [e for e in got if e[0] < end] == want
 
 
 def test_every_board_error_is_a_smadrive_error_with_a_distinct_code():
