@@ -71,16 +71,16 @@ void ContactForces(const Model& m, const Vec& q, const Vec& v, const std::vector
     int frozen = out.freeze && out.stick_mode ? (*out.stick_mode)[p] : -1;
     ContactEval c = EvalContact(td, m.terrain, x, P(v, p), anchors[p], friction, frozen);
     if (!out.freeze && out.stick_mode) (*out.stick_mode)[p] = c.stick;
-    // The normal stiffness enters the Jacobian in a band above the ground too: Newton then
-    // approaches the contact kink from both sides instead of jumping over it.
-    const bool in_band = c.normal_on || (!c.touching && c.depth > -out.band);
-    if (out.jac && in_band) {
-      Mat2 cm = (h * h * (c.normal_on ? c.dk : 0.0) + h * (c.normal_on ? c.db : 0.0)) * c.ts.n *
-                c.ts.n.transpose();
-      if (c.stick && c.N > 0.0)
-        cm += (h * h * td.k_tangent + h * td.b_tangent) * c.ts.t * c.ts.t.transpose();
+    if (!c.normal_on) {
+      if (c.touching) ++out.contacts;
+      continue;
+    }
+    // Branch record for the Newton solver: which particles push and which of them stick.
+    out.modes = out.modes * 1000003u + static_cast<uint64_t>(p * 4 + 1 + 2 * c.stick);
+    if (out.jac) {
+      Mat2 cm = (h * h * c.dk + h * c.db) * c.ts.n * c.ts.n.transpose();
+      if (c.stick) cm += (h * h * td.k_tangent + h * td.b_tangent) * c.ts.t * c.ts.t.transpose();
       AddBlock(m, *out.jac, p, p, cm);
-      out.modes = out.modes * 1000003u + static_cast<uint64_t>(p * 4 + 1 + 2 * c.stick);
     }
     if (!c.touching) continue;
     ++out.contacts;

@@ -31,13 +31,26 @@ struct ForceOut {
   std::vector<uint8_t>* seg_mode = nullptr;
   std::vector<uint8_t>* stick_mode = nullptr;
   bool freeze = false;
-  double band = 0.0;  // m: contact Jacobian also for particles this close above the ground
 };
 
 // Adds C to the (a,a) and (b,b) blocks and -C to (a,b) and (b,a): a pair element whose
 // linearised force on a is -C (x_a - x_b) (C already scaled by h or h^2).
-void AddPairBlock(const Model& m, std::vector<double>& jac, int a, int b, const Mat2& c);
-void AddBlock(const Model& m, std::vector<double>& jac, int row_p, int col_p, const Mat2& c);
+inline void AddBlock(const Model& m, std::vector<double>& jac, int row_p, int col_p,
+                     const Mat2& c) {
+  // The block's two columns are contiguous pairs of values in the CSC arrays.
+  const int* base = &m.slot_base[2 * m.blk[static_cast<size_t>(row_p) * m.n + col_p]];
+  double* x = jac.data();
+  x[base[0]] += c(0, 0);
+  x[base[0] + 1] += c(1, 0);
+  x[base[1]] += c(0, 1);
+  x[base[1] + 1] += c(1, 1);
+}
+inline void AddPairBlock(const Model& m, std::vector<double>& jac, int a, int b, const Mat2& c) {
+  AddBlock(m, jac, a, a, c);
+  AddBlock(m, jac, b, b, c);
+  AddBlock(m, jac, a, b, -c);
+  AddBlock(m, jac, b, a, -c);
+}
 
 void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out);
 void CoilForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,

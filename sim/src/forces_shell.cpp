@@ -5,20 +5,6 @@
 
 namespace smatwin {
 
-void AddBlock(const Model& m, std::vector<double>& jac, int row_p, int col_p, const Mat2& c) {
-  int slot = m.blk[static_cast<size_t>(row_p) * m.n + col_p];
-  const int* vi = &m.slot_val[4 * slot];
-  const double* cd = c.data();
-  for (int k = 0; k < 4; ++k) jac[vi[k]] += cd[k];
-}
-
-void AddPairBlock(const Model& m, std::vector<double>& jac, int a, int b, const Mat2& c) {
-  AddBlock(m, jac, a, a, c);
-  AddBlock(m, jac, b, b, c);
-  AddBlock(m, jac, a, b, -c);
-  AddBlock(m, jac, b, a, -c);
-}
-
 namespace {
 inline Vec2 Perp(const Vec2& d) { return Vec2(-d.y(), d.x()); }
 // Hessian of the direction angle atan2(dy, dx) of a vector d.
@@ -68,21 +54,23 @@ void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out) {
       double c = h * h * m.k_bend + h * m.b_bend;
       const Vec2* g[3] = {&gi, &gj, &gk};
       const int id[3] = {b.i, b.j, b.k};
+      Mat2 blocks[3][3];
       for (int r = 0; r < 3; ++r)
-        for (int s = 0; s < 3; ++s)
-          AddBlock(m, *out.jac, id[r], id[s], c * (*g[r]) * g[s]->transpose());
+        for (int s = 0; s < 3; ++s) blocks[r][s] = c * (*g[r]) * g[s]->transpose();
       if (m.exact_hessian) {
-        double w = h * h * m.k_bend * (theta - b.rest);
-        Mat2 h1 = AngleHessian(d1), h2 = AngleHessian(d2);
         // theta = phi(d2) - phi(d1), d1 = x_j - x_i, d2 = x_k - x_j.
-        AddBlock(m, *out.jac, b.k, b.k, w * h2);
-        AddBlock(m, *out.jac, b.j, b.j, w * (h2 - h1));
-        AddBlock(m, *out.jac, b.j, b.k, -w * h2);
-        AddBlock(m, *out.jac, b.k, b.j, -w * h2);
-        AddBlock(m, *out.jac, b.i, b.i, -w * h1);
-        AddBlock(m, *out.jac, b.i, b.j, w * h1);
-        AddBlock(m, *out.jac, b.j, b.i, w * h1);
+        double w = h * h * m.k_bend * (theta - b.rest);
+        Mat2 h1 = w * AngleHessian(d1), h2 = w * AngleHessian(d2);
+        blocks[0][0] -= h1;
+        blocks[0][1] += h1;
+        blocks[1][0] += h1;
+        blocks[1][1] += h2 - h1;
+        blocks[1][2] -= h2;
+        blocks[2][1] -= h2;
+        blocks[2][2] += h2;
       }
+      for (int r = 0; r < 3; ++r)
+        for (int s = 0; s < 3; ++s) AddBlock(m, *out.jac, id[r], id[s], blocks[r][s]);
     }
   }
 }

@@ -71,22 +71,16 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
   out.drag = drag_;
   out.seg_mode = &ws_.seg_mode;
   out.stick_mode = &ws_.stick_mode;
-  out.band = op.contact_band;
-  // Residual r(v) = M (v - v_n) - h f(q_n + h v, v) and its Jacobian at the iterate vk.
-  auto eval = [&](const Vec& v, Vec& r) {
+  // Residual r(v) = M (v - v_n) - h f(q_n + h v, v); with `jac` also its Jacobian (into jx).
+  auto eval = [&](const Vec& v, Vec& r, bool jac) {
     ws_.qk = s.q + h * v;
-    std::copy(ws_.base.begin(), ws_.base.end(), ws_.jx.begin());
+    out.jac = jac ? &ws_.jx : nullptr;
+    if (jac) std::copy(ws_.base.begin(), ws_.base.end(), ws_.jx.begin());
     ComputeForces(m, ws_.qk, v, s.xd, ws_.F1, s.anchors, out);
     ++res.force_evals;
     for (int d = 0; d < nd; ++d) r[d] = m.mass[d] * (v[d] - s.v[d]) - h * ws_.f[d];
     return r.norm();
   };
-  ws_.vk = s.v;
-  out.freeze = false;
-  double rnorm = eval(ws_.vk, ws_.r);
-  ws_.jcur.swap(ws_.jx);  // J at vk
-  uint64_t cur_modes = out.modes, factored_modes = 0;
-  bool converged = false;
   Csc& J = const_cast<Csc&>(m.jac);
   auto factor = [&](std::vector<double>& values) {
     J.x.swap(values);
@@ -100,11 +94,28 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
     ws_.ldl.Solve(ws_.dv.data());
     return ws_.dv.allFinite();
   };
-  // Tries vk + alpha*dv; on a decrease of |r| keeps it in (v1, dv1, jx) and returns true.
+  ws_.vk = s.v;
+  out.freeze = false;
+  double rnorm = eval(ws_.vk, ws_.r, true);
+  ws_.jcur.swap(ws_.jx);  // J at vk
+  bool jcur_valid = true;
+  uint64_t cur_modes = out.modes, factored_modes = 0;
+  // Factorises J at vk, assembling it first if the last evaluation there skipped it.
+  auto factor_at_vk = [&]() {
+    if (!jcur_valid) {
+      eval(ws_.vk, ws_.r, true);
+      ws_.jcur.swap(ws_.jx);
+      jcur_valid = true;
+    }
+    factored_modes = cur_modes;
+    return factor(ws_.jcur);
+  };
+  bool converged = false;
+  // Tries vk + alpha*dv; true on a decrease of |r| (the point is left in v1, dv1).
   double rn = 0.0;
   auto trial = [&](double alpha) {
     ws_.v1 = ws_.vk + alpha * ws_.dv;
-    rn = eval(ws_.v1, ws_.dv1);
+    rn = eval(ws_.v1, ws_.dv1, false);
     return rn < (1.0 - 1e-4 * alpha) * rnorm;
   };
   for (int it = 0; it < op.newton_max_iter; ++it) {
@@ -115,16 +126,21 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
     bool fresh = false;
     if (it == 0 || cur_modes != factored_modes ||
         (op.newton_refactor > 0 && it % op.newton_refactor == 0)) {
-      if (!factor(ws_.jcur)) return false;
-      factored_modes = cur_modes;
+      if (!factor_at_vk()) return false;
       fresh = true;
     }
     if (!direction()) return false;
     double step = h * ws_.dv.lpNorm<Eigen::Infinity>();
+    if (it > 0 && step <= op.newton_tol) {
+      // Converged: the correction moves no particle by more than newton_tol. Take it
+      // without another evaluation (the dashpot lengths are updated below).
+      ws_.vk += ws_.dv;
+      converged = true;
+      break;
+    }
     bool ok = trial(1.0);
     if (!ok && !fresh) {  // stale factor: refactorise at vk and try again
-      if (!factor(ws_.jcur)) return false;
-      factored_modes = cur_modes;
+      if (!factor_at_vk()) return false;
       if (!direction()) return false;
       step = h * ws_.dv.lpNorm<Eigen::Infinity>();
       ok = trial(1.0);
@@ -132,8 +148,9 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
     if (!ok && out.modes != cur_modes) {
       // The full step crossed a branch (typically a particle landing): predict the branch
       // set of the end point, i.e. step from vk with the Jacobian evaluated there.
-      ws_.jalt.swap(ws_.jx);
       uint64_t alt_modes = out.modes;
+      eval(ws_.v1, ws_.dv1, true);
+      ws_.jalt.swap(ws_.jx);
       if (!factor(ws_.jalt)) return false;
       factored_modes = alt_modes;
       if (!direction()) return false;
@@ -146,23 +163,23 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
       alpha *= 0.5;
       ok = trial(alpha);
     }
-    if (!ok) {
-      ++res.newton_stalls;  // no decrease found: keep the smallest step tried
-    }
+    if (!ok) ++res.newton_stalls;  // no decrease found: keep the smallest step tried
     ws_.vk = ws_.v1;
     ws_.r = ws_.dv1;
-    ws_.jcur.swap(ws_.jx);
+    jcur_valid = false;
     cur_modes = out.modes;
     rnorm = rn;
-    // Converged when the full Newton correction moves no particle by more than newton_tol.
     if (ok && step <= op.newton_tol) {
       converged = true;
       break;
     }
   }
+  // Dashpot lengths consistent with the accepted end-of-step state.
+  out.jac = nullptr;
+  ws_.qk = s.q + h * ws_.vk;
+  CoilForces(m, ws_.qk, ws_.vk, s.xd, ws_.F1, out);
   s.v = ws_.vk;
   s.q += h * s.v;
-  // xd_new holds the dashpot lengths of the last evaluation, i.e. of the accepted state.
   s.xd = ws_.xd_new;
   return converged;
 }

@@ -199,9 +199,11 @@ Model CompileModel(const SceneDef& sc, const std::vector<std::string>& channel_n
       // Block (rows of b, cols of a): value index of (row 2b+dr, col 2a+dc).
       int slot = static_cast<int>(m.slot_val.size()) / 4;
       m.blk[static_cast<size_t>(b) * n + a] = slot;
-      for (int dc = 0; dc < 2; ++dc)
+      for (int dc = 0; dc < 2; ++dc) {
+        m.slot_base.push_back(J.p[2 * a + dc] + 2 * static_cast<int>(r));
         for (int dr = 0; dr < 2; ++dr)
           m.slot_val.push_back(J.p[2 * a + dc] + 2 * static_cast<int>(r) + dr);
+      }
     }
   return m;
 }

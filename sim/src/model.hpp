@@ -80,9 +80,10 @@ struct Model {
   bool exact_hessian = true;  // full bending and geometric stiffness in the Jacobian
 
   // Implicit solver structure: full symmetric CSC pattern, block scatter slots, factor.
-  std::vector<int> blk;       // n*n: slot index of the 2x2 block (a,b), -1 if not in the pattern
-  std::vector<int> slot_val;  // 4 value indices per slot: (0,0) (1,0) (0,1) (1,1)
-  Csc jac;                    // pattern of M - h D - h^2 K (values unused here)
+  std::vector<int> blk;        // n*n: slot index of the 2x2 block (a,b), -1 if not in the pattern
+  std::vector<int> slot_val;   // 4 value indices per slot: (0,0) (1,0) (0,1) (1,1)
+  std::vector<int> slot_base;  // 2 per slot: value index of (0,0) and of (0,1)
+  Csc jac;                     // pattern of M - h D - h^2 K (values unused here)
 };
 
 struct Anchor {  // spring-anchor friction state of one shell particle

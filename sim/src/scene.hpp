@@ -87,7 +87,6 @@ struct OptionsDef {
   int newton_max_iter = 10;
   int newton_linesearch = 4;  // at most this many step halvings per Newton iteration
   int newton_freeze = 6;      // from this iteration on, non-smooth branches are frozen
-  double contact_band = 0.0;  // m, contact Jacobian band above the ground
   bool exact_hessian = true;  // false: Gauss-Newton bending, tension-only geometric stiffness
   int newton_refactor = 0;    // refactorise every N iterations (0: first iteration only)
   Fidelity fidelity = Fidelity::kFull;

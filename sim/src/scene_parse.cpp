@@ -319,7 +319,6 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.Bool("options.exact_hessian", &op.exact_hessian);
   r.Integer("options.newton_freeze", &op.newton_freeze, 1, 100);
   r.Integer("options.newton_linesearch", &op.newton_linesearch, 0, 30);
-  r.Quantity("options.contact_band", "length", &op.contact_band, 0.0, 0.1);
   if (r.String("options.fidelity", &s) && !ParseFidelity(s, &op.fidelity))
     r.Fail("options.fidelity",
            "expected \"full\", \"pwm_average\" or \"lumped\", got \"" + s + "\"");
