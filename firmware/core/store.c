@@ -5,6 +5,7 @@
 
 #include "hal_flash.h"
 #include "hal_pwm.h"
+#include "hal_system.h"
 #include "sma/proto.h"
 
 #define OFF_MAGIC 0u
@@ -29,6 +30,12 @@ uint32_t sma_store_max_table(void) {
 }
 
 /* Header checks only (cheap): fills info, returns true if the slot claims a committed table. */
+/* Validation of a slow-to-settle table runs for minutes on an MCU: keep the watchdog fed. */
+static void kick_watchdog(void *ctx) {
+  (void)ctx;
+  hal_wdt_kick();
+}
+
 static bool header_ok(uint8_t slot, sma_slot_info *info) {
   const uint8_t *p = hal_flash_slot_ptr(slot);
   memset(info, 0, sizeof *info);
@@ -48,8 +55,8 @@ static bool slot_valid(uint8_t slot, sma_slot_info *info, sma_table *t, uint8_t 
                        uint16_t tick_us) {
   sma_error err;
   if (!header_ok(slot, info)) return false;
-  if (sma_table_validate(t, hal_flash_slot_ptr(slot) + SMA_STORE_HDR, info->length, &err) !=
-      SMA_OK) {
+  if (sma_table_validate_poll(t, hal_flash_slot_ptr(slot) + SMA_STORE_HDR, info->length, &err,
+                              kick_watchdog, NULL) != SMA_OK) {
     return false;
   }
   if (t->crc != info->crc) return false;
@@ -168,8 +175,8 @@ uint8_t sma_store_end(sma_store *s, sma_table *t, uint8_t channels, uint16_t tic
     s->carry_len = 0;
   }
   /* Verify what flash now holds, not what was sent: t is scratch until the commit. */
-  st = (uint8_t)sma_table_validate(t, hal_flash_slot_ptr(s->target) + SMA_STORE_HDR, s->up_length,
-                                   err);
+  st = (uint8_t)sma_table_validate_poll(t, hal_flash_slot_ptr(s->target) + SMA_STORE_HDR,
+                                        s->up_length, err, kick_watchdog, NULL);
   if (st == SMA_OK && t->crc != s->up_crc) st = SMA_S_UPLOAD_CRC;
   if (st == SMA_OK) st = sma_store_fits_board(t, channels, tick_us);
   if (st != SMA_OK) {

@@ -279,7 +279,8 @@ static int state_equal(const sma_limits_state *a, const sma_limits_state *b, uin
  * Spec 4.3: play pattern `pi` from rest with back-to-back restarts, check every period with the
  * same state machine as the guard, and accept once two consecutive step-0 snapshots are equal.
  */
-static sma_err run_check(const sma_table *t, uint8_t pi, sma_error *err) {
+static sma_err run_check(const sma_table *t, uint8_t pi, sma_error *err, sma_poll_fn poll,
+                         void *poll_ctx) {
   const sma_pattern *pat = &t->patterns[pi];
   sma_limits_state st;
   sma_limits_state snap;
@@ -306,6 +307,9 @@ static sma_err run_check(const sma_table *t, uint8_t pi, sma_error *err) {
       snap = st;
       have_snap = 1;
     }
+    if (poll != NULL && k % SMA_VALIDATE_POLL_PERIODS == SMA_VALIDATE_POLL_PERIODS - 1u) {
+      poll(poll_ctx);
+    }
     if (k >= SMA_CHECK_MAX_PERIODS) {
       err->code = SMA_E_NOT_STEADY;
       err->pattern = pi;
@@ -326,14 +330,19 @@ static sma_err run_check(const sma_table *t, uint8_t pi, sma_error *err) {
   }
 }
 
-sma_err sma_table_validate(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err) {
+sma_err sma_table_validate_poll(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err,
+                                sma_poll_fn poll, void *poll_ctx) {
   sma_error local;
   sma_err e;
   uint8_t p;
   if (err == NULL) err = &local;
   e = sma_table_parse(t, bytes, len, err);
-  for (p = 0; e == SMA_OK && p < t->pattern_count; p++) e = run_check(t, p, err);
+  for (p = 0; e == SMA_OK && p < t->pattern_count; p++) e = run_check(t, p, err, poll, poll_ctx);
   return e;
+}
+
+sma_err sma_table_validate(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err) {
+  return sma_table_validate_poll(t, bytes, len, err, NULL, NULL);
 }
 
 uint32_t sma_step_duration(const sma_table *t, uint16_t step) {

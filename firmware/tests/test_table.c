@@ -928,6 +928,25 @@ static void test_channel_on_in_every_period_without_breach_is_e_not_steady(void 
   assert_loc(&err, SMA_E_NOT_STEADY, -1, 0, 0, -1, (int32_t)SMA_CHECK_MAX_PERIODS);
 }
 
+static void count_poll(void *ctx) { (*(uint32_t *)ctx)++; }
+
+static void test_validate_poll_is_called_through_a_long_run_check(void **state) {
+  ts_spec s;
+  sma_error err;
+  uint8_t buf[SMA_TABLE_MAX_BYTES];
+  sma_table t;
+  uint32_t polls = 0;
+  uint32_t len;
+  (void)state;
+  run_spec(&s, 1); /* never periodic: the check plays all 2^22 periods */
+  s.duty[0][0] = 500;
+  len = ts_build(&s, buf);
+  assert_int_equal(sma_table_validate_poll(&t, buf, len, &err, count_poll, &polls),
+                   SMA_E_NOT_STEADY);
+  /* one call per SMA_VALIDATE_POLL_PERIODS periods, so a watchdog is fed all the way */
+  assert_int_equal(polls, SMA_CHECK_MAX_PERIODS / SMA_VALIDATE_POLL_PERIODS);
+}
+
 static void test_second_pattern_error_carries_its_pattern_index(void **state) {
   ts_spec s;
   sma_error err;
@@ -1120,6 +1139,9 @@ int main(void) {
       cmocka_unit_test(test_budget_breach_is_found_after_the_burst_is_spent),
       cmocka_unit_test(test_thermal_breach_of_the_steady_state_is_caught),
       cmocka_unit_test(test_channel_on_in_every_period_without_breach_is_e_not_steady),
+#ifndef SMA_TARGET_TEST /* another 2^22-period run: the M4 in QEMU already plays five */
+      cmocka_unit_test(test_validate_poll_is_called_through_a_long_run_check),
+#endif
       cmocka_unit_test(test_second_pattern_error_carries_its_pattern_index),
       cmocka_unit_test(test_pwm_period_longer_than_max_on_breaks_at_period_0),
       cmocka_unit_test(test_run_not_periodic_within_2_pow_22_periods_is_e_not_steady),

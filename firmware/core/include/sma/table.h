@@ -122,6 +122,13 @@ sma_err sma_table_parse(sma_table *t, const uint8_t *bytes, uint32_t len, sma_er
  */
 sma_err sma_table_validate(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err);
 
+/* As sma_table_validate, calling poll(poll_ctx) every SMA_VALIDATE_POLL_PERIODS periods of the
+ * run check (the board kicks its watchdog there: a table slow to settle can take minutes). */
+typedef void (*sma_poll_fn)(void *ctx);
+#define SMA_VALIDATE_POLL_PERIODS 16384u
+sma_err sma_table_validate_poll(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err,
+                                sma_poll_fn poll, void *poll_ctx);
+
 /* Step accessors on a parsed table (index < step_count, channel < channel_count). */
 uint32_t sma_step_duration(const sma_table *t, uint16_t step);
 uint16_t sma_step_duty(const sma_table *t, uint16_t step, uint8_t channel);
