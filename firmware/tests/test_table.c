@@ -928,6 +928,7 @@ static void test_channel_on_in_every_period_without_breach_is_e_not_steady(void 
   assert_loc(&err, SMA_E_NOT_STEADY, -1, 0, 0, -1, (int32_t)SMA_CHECK_MAX_PERIODS);
 }
 
+#ifndef SMA_TARGET_TEST
 static void count_poll(void *ctx) { (*(uint32_t *)ctx)++; }
 
 static void test_validate_poll_is_called_through_a_long_run_check(void **state) {
@@ -946,6 +947,7 @@ static void test_validate_poll_is_called_through_a_long_run_check(void **state) 
   /* one call per SMA_VALIDATE_POLL_PERIODS periods, so a watchdog is fed all the way */
   assert_int_equal(polls, SMA_CHECK_MAX_PERIODS / SMA_VALIDATE_POLL_PERIODS);
 }
+#endif
 
 static void test_second_pattern_error_carries_its_pattern_index(void **state) {
   ts_spec s;
