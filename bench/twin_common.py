@@ -19,10 +19,14 @@ SCENES = ROOT / "sim" / "scenes"
 
 def need_build() -> None:
     if not SMATWIN.is_file():
-        sys.exit(f"{SMATWIN} missing: cmake --preset host && cmake --build --preset host -j2")
+        sys.exit(
+            f"{SMATWIN} missing: cmake --preset host && cmake --build --preset host -j2"
+        )
 
 
-def compile_table(step: float, pattern: str | None = None, source: Path | None = None) -> Path:
+def compile_table(
+    step: float, pattern: str | None = None, source: Path | None = None
+) -> Path:
     """Compile tools/patterns/circular.toml (or `source`) at a step interval; returns the path,
     or raises RuntimeError with the compiler's message when the limits refuse it."""
     BENCH_TABLES.mkdir(parents=True, exist_ok=True)

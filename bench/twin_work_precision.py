@@ -14,7 +14,9 @@ from twin_common import SCENES, best_of, compile_table, need_build, run, sets
 
 def row(label: str, r: dict, ref: float, key: str) -> str:
     if not r["valid"] or r[key] is None:
-        why = next((w for w in r["warnings"] if "blow-up" in w or "NaN" in w), "invalid")
+        why = next(
+            (w for w in r["warnings"] if "blow-up" in w or "NaN" in w), "invalid"
+        )
         return f"| {label} | - | - | {r['wall_s']:.3f} | {r['steps']} | {why[:60]} |"
     err = 100.0 * (r[key] - ref) / abs(ref)
     rt = r["sim_s"] / r["wall_s"] if r["wall_s"] > 0 else float("inf")
@@ -36,21 +38,45 @@ def crawl(quick: bool) -> None:
     scene = SCENES / "bf-crawl.toml"
     ref = run(scene, "--dt", "0.25 ms", *sets('options.newton_tol = "1e-10 m"'))
     d0 = ref["distance_mm"]
-    print(f"\n### BF crawl, 0.6 s steps, 10 s (reference: implicit Euler, dt 0.25 ms: {d0:.3f} mm)\n")
+    print(
+        f"\n### BF crawl, 0.6 s steps, 10 s (reference: implicit Euler, dt 0.25 ms: {d0:.3f} mm)\n"
+    )
     lines = header("distance mm")
-    cases = [("implicit_euler", dt) for dt in ("0.5 ms", "1 ms", "2 ms", "5 ms", "10 ms", "20 ms")]
-    cases += [("rk4", dt) for dt in (("50 us",) if quick else ("20 us", "50 us", "75 us"))]
-    cases += [("symplectic_euler", dt) for dt in (("50 us",) if quick else ("20 us", "50 us", "100 us"))]
+    cases = [
+        ("implicit_euler", dt)
+        for dt in ("0.5 ms", "1 ms", "2 ms", "5 ms", "10 ms", "20 ms")
+    ]
+    cases += [
+        ("rk4", dt) for dt in (("50 us",) if quick else ("20 us", "50 us", "75 us"))
+    ]
+    cases += [
+        ("symplectic_euler", dt)
+        for dt in (("50 us",) if quick else ("20 us", "50 us", "100 us"))
+    ]
     for integ, dt in cases:
-        r = best_of(1 if quick or integ != "implicit_euler" else 3, scene, "--integrator", integ, "--dt", dt)
+        r = best_of(
+            1 if quick or integ != "implicit_euler" else 3,
+            scene,
+            "--integrator",
+            integ,
+            "--dt",
+            dt,
+        )
         lines.append(row(f"{integ} {dt}", r, d0, "distance_mm"))
     print("\n".join(lines))
 
     print("\n### Fidelity levels on the same crawl (implicit Euler, dt 5 ms)\n")
-    lines = ["| fidelity | particles | distance mm | vs full % | wall s | speed-up |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| fidelity | particles | distance mm | vs full % | wall s | speed-up |",
+        "|---|---|---|---|---|---|",
+    ]
     full = best_of(3, scene, "--dt", "5 ms")
     for fid in ("full", "pwm_average", "lumped"):
-        r = full if fid == "full" else best_of(3, scene, "--dt", "5 ms", "--fidelity", fid)
+        r = (
+            full
+            if fid == "full"
+            else best_of(3, scene, "--dt", "5 ms", "--fidelity", fid)
+        )
         lines.append(
             f"| {fid} | {r['particles']} | {r['distance_mm']:.2f} | "
             f"{100 * (r['distance_mm'] / full['distance_mm'] - 1):+.3f} | {r['wall_s']:.3f} | "
@@ -78,10 +104,27 @@ def pwm(quick: bool) -> None:
         return
     scene = SCENES / "bf-crawl.toml"
     print("\n### PWM averaging, BF at 70 % duty (10 ms PWM period), implicit Euler\n")
-    lines = ["| fidelity, dt | distance mm | vs full at 1 ms % | wall s | steps |", "|---|---|---|---|---|"]
+    lines = [
+        "| fidelity, dt | distance mm | vs full at 1 ms % | wall s | steps |",
+        "|---|---|---|---|---|",
+    ]
     ref = best_of(1, scene, "--table", str(table), "--dt", "1 ms")
-    for fid, dt in (("full", "1 ms"), ("full", "5 ms"), ("pwm_average", "5 ms"), ("pwm_average", "10 ms")):
-        r = best_of(1 if quick else 3, scene, "--table", str(table), "--dt", dt, "--fidelity", fid)
+    for fid, dt in (
+        ("full", "1 ms"),
+        ("full", "5 ms"),
+        ("pwm_average", "5 ms"),
+        ("pwm_average", "10 ms"),
+    ):
+        r = best_of(
+            1 if quick else 3,
+            scene,
+            "--table",
+            str(table),
+            "--dt",
+            dt,
+            "--fidelity",
+            fid,
+        )
         lines.append(
             f"| {fid} {dt} | {r['distance_mm']:.2f} | "
             f"{100 * (r['distance_mm'] / ref['distance_mm'] - 1):+.3f} | {r['wall_s']:.3f} | {r['steps']} |"
@@ -109,7 +152,9 @@ def jump(quick: bool) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer explicit runs, no repeats")
+    ap.add_argument(
+        "--quick", action="store_true", help="fewer explicit runs, no repeats"
+    )
     a = ap.parse_args()
     need_build()
     crawl(a.quick)
