@@ -61,3 +61,22 @@ def test_missing_twin_says_what_to_build(monkeypatch, tmp_path):
     monkeypatch.setenv("SMATWIN", str(tmp_path / "nope"))
     r = cli("simulate", CIRCULAR, "--pattern", "BF", "--json")
     assert r.exit_code == ExitCode.TARGET_MISSING and "twin is not built" in r.output
+
+
+def test_ensemble_reports_the_mean_and_its_spread():
+    r = cli(
+        "simulate", CIRCULAR, "--pattern", "BF", "--duration", "2s", "--ensemble", "3", "--json"
+    )
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.output)
+    st = res["distance_stats"]
+    assert res["ensemble"] == 3 and len(res["runs"]) == 3
+    assert res["distance_mm"] == pytest.approx(st["mean"])
+    assert st["min"] <= st["mean"] <= st["max"] and st["std"] >= 0
+    for key in ("jump_height_mm", "sim_s", "wall_s", "warnings"):
+        assert key in res
+
+
+def test_ensemble_and_plot_do_not_combine():
+    r = cli("simulate", CIRCULAR, "--pattern", "BF", "--ensemble", "3", "--plot")
+    assert r.exit_code == ExitCode.USAGE

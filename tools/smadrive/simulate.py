@@ -75,8 +75,12 @@ def run_twin(
     traj: str | Path | None = None,
     extra: list[str] | None = None,
     timeout: float = 600.0,
+    ensemble: int | None = None,
 ) -> dict:
-    """`smatwin run SCENE --table T --pattern P --duration D --json`; its JSON object."""
+    """`smatwin run SCENE --table T --pattern P --duration D --json`; its JSON object.
+
+    With `ensemble=N`: `smatwin ensemble ... --n N` (N runs from perturbed starts), whose
+    distance_mm and jump_height_mm are {mean, std, min, max} objects."""
     exe = twin_exe()
     scene = Path(scene or DEFAULT_SCENE)
     if not scene.exists():
@@ -84,7 +88,10 @@ def run_twin(
     with tempfile.TemporaryDirectory(prefix="smadrive-sim-") as tmp:
         tpath = Path(tmp) / "table.bin"
         tpath.write_bytes(table)
-        cmd = [str(exe), "run", str(scene), "--json", "--table", str(tpath)]
+        mode = "run" if ensemble is None else "ensemble"
+        cmd = [str(exe), mode, str(scene), "--json", "--table", str(tpath)]
+        if ensemble is not None:
+            cmd += ["--n", str(ensemble)]
         cmd += ["--pattern", pattern, "--duration", f"{duration:g} s"]
         if traj is not None:
             cmd += ["--traj", str(traj)]
@@ -113,8 +120,15 @@ def simulate(
     scene: str | Path | None = None,
     plot_dir: str | Path | None = None,
     plot_prefix: str | None = None,
+    ensemble: int | None = None,
 ) -> dict:
-    """Compile `pattern` of `path`, run the twin, return its result (plots if plot_dir)."""
+    """Compile `pattern` of `path`, run the twin, return its result (plots if plot_dir).
+
+    `ensemble=N` runs N perturbed starts (`smatwin ensemble`; for chaotic gaits such as BF at
+    0.2 s a single run is not a result): distance_mm and jump_height_mm are then the means,
+    their spread is in distance_stats / jump_height_stats, and there are no plots."""
+    if ensemble is not None:
+        return _simulate_ensemble(path, pattern, step, duration, scene, ensemble)
     t0 = time.monotonic()
     data = table_for(path, pattern, step)
     traj = None
@@ -143,6 +157,34 @@ def simulate(
             tmp.cleanup()
     res["command_wall_s"] = time.monotonic() - t0
     return res
+
+
+def _simulate_ensemble(path, pattern, step, duration, scene, n: int) -> dict:
+    t0 = time.monotonic()
+    data = table_for(path, pattern, step)
+    r = run_twin(data, pattern, duration, scene, ensemble=n)
+    d, j = r.get("distance_mm") or {}, r.get("jump_height_mm") or {}
+    warnings = [f"{r.get('invalid', 0)} of {n} runs not valid"] if r.get("invalid") else []
+    return {
+        "ensemble": n,
+        "valid": bool(d) and r.get("invalid", 0) < n,
+        "distance_mm": d.get("mean"),
+        "jump_height_mm": j.get("mean"),
+        "distance_stats": d or None,
+        "jump_height_stats": j or None,
+        "runs": r.get("runs", []),
+        "sim_s": duration,
+        "wall_s": r.get("wall_s"),
+        "warnings": warnings,
+        "table_crc": f"0x{int.from_bytes(data[-4:], 'little'):08X}",
+        "pattern": pattern,
+        "step_s": step,
+        "duration_s": duration,
+        "source": str(path),
+        "table": str(path),
+        "scene": str(scene or DEFAULT_SCENE),
+        "command_wall_s": time.monotonic() - t0,
+    }
 
 
 def shell_particles(scene: str | Path) -> int:

@@ -37,14 +37,17 @@ class Cell:
     warnings: list[str] = field(default_factory=list)
     error: str | None = None
     refused: bool = False  # the compiler refused the table: it breaks a coil limit
+    distance_std: float | None = None  # with an ensemble: the spread over its runs
 
 
-def _run_cell(path: str, pattern: str, step: float, duration: float, scene: str | None) -> Cell:
+def _run_cell(
+    path: str, pattern: str, step: float, duration: float, scene: str | None, ensemble=None
+) -> Cell:
     from smadrive.simulate import simulate
 
     c = Cell(pattern, step)
     try:
-        r = simulate(path, pattern, step=step, duration=duration, scene=scene)
+        r = simulate(path, pattern, step=step, duration=duration, scene=scene, ensemble=ensemble)
     except SmadriveError as e:
         c.error = e.line()
         c.refused = e.code == ExitCode.TABLE_REFUSED
@@ -54,6 +57,8 @@ def _run_cell(path: str, pattern: str, step: float, duration: float, scene: str 
     c.valid = bool(r.get("valid"))
     c.wall_s = float(r.get("command_wall_s", 0.0))
     c.warnings = list(r.get("warnings", []))
+    if r.get("distance_stats"):
+        c.distance_std = r["distance_stats"].get("std")
     return c
 
 
@@ -77,6 +82,7 @@ def sweep(
     workers: int = 2,
     scheduler: str | None = None,
     progress: Callable[[Cell], None] | None = None,
+    ensemble: int | None = None,
 ) -> list[Cell]:
     """Run every (pattern, step) cell; returns the cells in grid order (patterns, then steps).
 
@@ -88,13 +94,13 @@ def sweep(
     sc = None if scene is None else str(scene)
     if workers <= 1:
         for p, s in grid:
-            c = _run_cell(str(path), p, s, duration, sc)
+            c = _run_cell(str(path), p, s, duration, sc, ensemble)
             results[(p, s)] = c
             if progress:
                 progress(c)
     else:
         with ProcessPoolExecutor(max_workers=workers) as ex:
-            futs = [ex.submit(_run_cell, str(path), p, s, duration, sc) for p, s in grid]
+            futs = [ex.submit(_run_cell, str(path), p, s, duration, sc, ensemble) for p, s in grid]
             for f in as_completed(futs):
                 c = f.result()
                 results[(c.pattern, c.step_s)] = c
@@ -145,6 +151,7 @@ def write_results(cells: list[Cell], out_csv: Path | None, out_json: Path | None
                     "pattern",
                     "step_s",
                     "distance_mm",
+                    "distance_std_mm",
                     "jump_height_mm",
                     "valid",
                     "wall_s",
@@ -158,6 +165,7 @@ def write_results(cells: list[Cell], out_csv: Path | None, out_json: Path | None
                         c.pattern,
                         c.step_s,
                         c.distance_mm,
+                        c.distance_std,
                         c.jump_height_mm,
                         int(c.valid),
                         f"{c.wall_s:.3f}",
@@ -181,10 +189,20 @@ def plot_cells(cells: list[Cell], out: Path, duration: float) -> Path:
     styles = [("o", "-"), ("s", "--"), ("^", ":"), ("D", "-."), ("v", "-")]
     for k, p in enumerate(dict.fromkeys(c.pattern for c in cells)):
         marker, line = styles[k % len(styles)]
-        pts = [(c.step_s, c.distance_mm) for c in cells if c.pattern == p and c.valid]
-        if pts:
-            xs, ys = zip(*pts, strict=True)
+        ok = [c for c in cells if c.pattern == p and c.valid and c.distance_mm is not None]
+        if ok:
+            xs, ys = [c.step_s for c in ok], [c.distance_mm for c in ok]
             (h,) = ax.plot(xs, ys, marker=marker, ls=line, label=p, mfc="none")
+            if any(c.distance_std for c in ok):  # ensemble means: their spread as error bars
+                ax.errorbar(
+                    xs,
+                    ys,
+                    yerr=[c.distance_std or 0 for c in ok],
+                    fmt="none",
+                    ecolor=h.get_color(),
+                    capsize=3,
+                    lw=0.8,
+                )
             refused = [c.step_s for c in cells if c.pattern == p and c.refused]
             if refused:  # where the table breaks a coil limit: no run, a board refuses it
                 ax.plot(refused, [0] * len(refused), "x", color=h.get_color(), ms=8)

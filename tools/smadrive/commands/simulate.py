@@ -19,8 +19,14 @@ from smadrive.errors import SimulationError
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
 @click.option("--plot", is_flag=True, help="write the trajectory plot and a ring animation")
 @click.option("--out-dir", default="out", show_default=True, help="where --plot writes")
+@click.option(
+    "--ensemble",
+    type=click.IntRange(2, 1000),
+    metavar="N",
+    help="N runs from perturbed starts; report the mean and spread (chaotic gaits)",
+)
 @handles_errors
-def command(file, pattern, step, duration, scene, as_json, plot, out_dir) -> None:
+def command(file, pattern, step, duration, scene, as_json, plot, out_dir, ensemble) -> None:
     """Predict what PATTERN of FILE (.toml or .bin) makes the robot do, with the twin.
 
     Prints the distance crawled and the jump height (--json: the twin's whole result with at
@@ -32,19 +38,35 @@ def command(file, pattern, step, duration, scene, as_json, plot, out_dir) -> Non
 
     step_s = parse_step(step)
     dur = parse_step(duration)
+    if ensemble and plot:
+        raise click.UsageError("--plot draws one run: drop --ensemble or --plot")
     res = simulate(
-        file, pattern, step=step_s, duration=dur, scene=scene, plot_dir=out_dir if plot else None
+        file,
+        pattern,
+        step=step_s,
+        duration=dur,
+        scene=scene,
+        plot_dir=out_dir if plot else None,
+        ensemble=ensemble,
     )
     if as_json:
         click.echo(json.dumps(res))
     else:
         d, j = res.get("distance_mm"), res.get("jump_height_mm")
-        click.echo(
-            f"{pattern}{f' at {step_s:g} s steps' if step_s else ''}: "
-            f"distance {d if d is None else f'{d:.1f}'} mm, jump height "
-            f"{j if j is None else f'{j:.1f}'} mm in {res['sim_s']:g} s simulated "
-            f"({res['wall_s']:.2f} s twin, {res['command_wall_s']:.2f} s total)"
-        )
+        if ensemble and res.get("distance_stats"):
+            st = res["distance_stats"]
+            click.echo(
+                f"{pattern}{f' at {step_s:g} s steps' if step_s else ''}, {ensemble} runs: "
+                f"distance {st['mean']:.1f} +- {st['std']:.1f} mm (min {st['min']:.1f}, max "
+                f"{st['max']:.1f}), jump height {j:.1f} mm ({res['command_wall_s']:.2f} s)"
+            )
+        else:
+            click.echo(
+                f"{pattern}{f' at {step_s:g} s steps' if step_s else ''}: "
+                f"distance {d if d is None else f'{d:.1f}'} mm, jump height "
+                f"{j if j is None else f'{j:.1f}'} mm in {res['sim_s']:g} s simulated "
+                f"({res['wall_s']:.2f} s twin, {res['command_wall_s']:.2f} s total)"
+            )
         for w in res.get("warnings", []):
             click.echo(f"warning: {w}", err=True)
         for k, v in res.get("plots", {}).items():

@@ -36,8 +36,13 @@ def _steps(value: str) -> list[float]:
 @click.option("--scheduler", metavar="ADDRESS", help="Dask scheduler (dependency pending)")
 @click.option("--out-dir", default="out", show_default=True, help="sweep.csv/.json/.png here")
 @click.option("--progress/--no-progress", default=True, help="progress bar on stderr")
+@click.option(
+    "--ensemble", type=click.IntRange(2, 1000), metavar="N", help="N perturbed runs per cell"
+)
 @handles_errors
-def command(file, patterns, steps, duration, scene, workers, scheduler, out_dir, progress):
+def command(
+    file, patterns, steps, duration, scene, workers, scheduler, out_dir, progress, ensemble
+):
     """Run the twin on every PATTERN x STEP cell of FILE; print the distance table, write
     sweep.csv, sweep.json and sweep.png (distance against step, one line per pattern)."""
     from tqdm import tqdm
@@ -68,6 +73,7 @@ def command(file, patterns, steps, duration, scene, workers, scheduler, out_dir,
             workers=workers,
             scheduler=scheduler,
             progress=tick,
+            ensemble=ensemble,
         )
     finally:
         bar.close()
