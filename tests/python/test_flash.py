@@ -277,3 +277,17 @@ def test_upload_through_a_noisy_line_completes_and_is_exactly_the_table(posix_bo
     with connect(posix_board) as s:  # a clean line: the board holds exactly that table
         info = s.info()
         assert info.crc == crc(data) and info.slots[info.active_slot]["length"] == len(data)
+
+
+def test_record_until_end_stops_when_a_finite_pattern_ends(posix_board, tmp_path):
+    from smadrive.protocol import build_table
+
+    table = build_table(9, 100, [(200, [1000] + [0] * 8), (100, [0] * 9)], [("twice", 0, 2, 2)])
+    with connect(posix_board) as s:
+        s.flash(table)
+        r = s.record(tmp_path / "r.jsonl", pattern="twice", until_end=True)
+    assert r.run_ended and r.edges == 4  # channel 0 up and down, twice
+    _, events = api.read_record(r.path)
+    end = [e for e in events if e["kind"] == "run" and e["a"] == 0]
+    assert len(end) == 1 and end[0]["b"] == 0  # ended by itself ("done")
+    assert end[0]["tick"] - events[0]["tick"] == 600
