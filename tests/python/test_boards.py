@@ -134,3 +134,33 @@ def test_every_board_error_is_a_smadrive_error_with_a_distinct_code():
     assert len(codes) == len(set(codes))
     assert issubclass(NoBoardError, SmadriveError)
     assert os.EX_OK == ExitCode.OK
+
+
+@needs_posix
+def test_board_command_keeps_a_board_for_other_commands_and_stops_it_on_sigterm(tmp_path):
+    import signal
+    import subprocess
+
+    from board_helpers import cli
+
+    exe = Path(sys.executable).parent / "smadrive"
+    p = subprocess.Popen(
+        [str(exe), "board", "posix://?virtual_time=1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    try:
+        assert p.stdout.readline().startswith("posix board (9 channels")
+        url = p.stdout.readline().strip()
+        r = cli("info", "--port", url)
+        assert r.exit_code == 0 and "smadrive-9" in r.output
+        assert (
+            cli("flash", "--no-progress", "--port", url, "--force", _small(tmp=url)).exit_code == 0
+        )
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)
+    assert p.returncode == 0
+    assert not Path(url).exists(), "the board's pty and flash must be gone"

@@ -21,6 +21,7 @@ COMMAND_MODULES += [
     "simulate",
     "sweep",
     "demo",
+    "board",
 ]
 
 

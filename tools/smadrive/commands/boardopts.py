@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import functools
+import signal
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,11 +22,23 @@ class CliError(click.ClickException):
         self.exit_code = int(err.code)
 
 
+def _terminate(signum, _frame):
+    # SIGTERM unwinds like Ctrl-C, so that `with` blocks stop the emulated boards they
+    # started (a plain SIGTERM death would leave sma_posix or QEMU running).
+    raise KeyboardInterrupt
+
+
 def handles_errors(fn):
-    """Turn SmadriveError (and a bare Ctrl-C) into one line on stderr and its exit code."""
+    """Turn SmadriveError (and a bare Ctrl-C or SIGTERM) into one line on stderr and its exit
+    code."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        if (
+            threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+        ):
+            signal.signal(signal.SIGTERM, _terminate)
         try:
             return fn(*args, **kwargs)
         except SmadriveError as e:
