@@ -156,9 +156,10 @@ def test_board_command_keeps_a_board_for_other_commands_and_stops_it_on_sigterm(
         url = p.stdout.readline().strip()
         r = cli("info", "--port", url)
         assert r.exit_code == 0 and "smadrive-9" in r.output
-        assert (
-            cli("flash", "--no-progress", "--port", url, "--force", _small(tmp=url)).exit_code == 0
-        )
+        table = tmp_path / "t.bin"
+        table.write_bytes(small_table())
+        assert cli("flash", table, "--port", url, "--no-progress").exit_code == 0
+        assert "crc 0x" in cli("info", "--port", url).output
     finally:
         p.send_signal(signal.SIGTERM)
         p.wait(timeout=10)
