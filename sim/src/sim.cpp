@@ -61,11 +61,31 @@ Simulator::Simulator(const SceneDef& scene, const std::string& tables_dir) : sce
   model_ = CompileModel(scene_, drive_.channel_names(), drive_.driven());
 }
 
-RunResult Simulator::Run(bool record_traj) {
-  using Clock = std::chrono::steady_clock;
+Simulator::Simulator(const SceneDef& scene, const std::vector<std::string>& channel_names,
+                     const std::vector<bool>& driven)
+    : scene_(scene) {
+  model_ = CompileModel(scene_, channel_names, driven);
+}
+
+Vec2 Simulator::CenterOfMass() const { return Com(model_, live_.s.q); }
+
+void Simulator::Record() {
+  if (!live_.record_traj || live_.s.t + 1e-12 < live_.next_frame) return;
+  live_.res.traj.push_back(live_.s.t);
+  for (int d = 0; d < 2 * model_.n; ++d) live_.res.traj.push_back(live_.s.q[d]);
+  live_.next_frame += scene_.options.traj_interval;
+}
+
+void Simulator::SampleEnergy() {
+  Energy e = ComputeEnergy(model_, live_.s);
+  live_.res.energy.push_back({live_.s.t - scene_.drive.settle, e.kinetic, e.gravity, e.elastic});
+}
+
+void Simulator::Begin(bool record_traj) {
   const Model& m = model_;
   const OptionsDef& op = scene_.options;
-  RunResult res;
+  live_ = Live();
+  RunResult& res = live_.res;
   res.table_crc = drive_.table_crc();
   res.particles = m.n;
   res.dofs = 2 * m.n;
@@ -103,155 +123,154 @@ RunResult Simulator::Run(bool record_traj) {
                              Fmt(lim) + " s of " + IntegratorName(op.integrator));
   }
 
-  State s = InitialState(m);
+  live_.s = InitialState(m);
+  res.traj_cols = 1 + nd;
+  live_.record_traj = record_traj;
+  Record();
+  live_.t0 = std::chrono::steady_clock::now();
+
+  // The settle: at rest on the ground, all coils off, settle drag on.
   const double t_settle = scene_.drive.settle;
   const double t_end = t_settle + scene_.drive.duration;
-  const int traj_cols = 1 + nd;
-  res.traj_cols = traj_cols;
-  double next_frame = 0.0;
-  auto record = [&]() {
-    if (!record_traj || s.t + 1e-12 < next_frame) return;
-    res.traj.push_back(s.t);
-    for (int d = 0; d < nd; ++d) res.traj.push_back(s.q[d]);
-    next_frame += op.traj_interval;
-  };
-  auto sample_energy = [&]() {
-    Energy e = ComputeEnergy(m, s);
-    res.energy.push_back({s.t - t_settle, e.kinetic, e.gravity, e.elastic});
-  };
-  record();
+  if (t_settle > 0.0) {
+    std::array<double, SMA_MAX_CHANNELS> off{};
+    Advance(std::min(t_settle, t_end), off, false);
+  }
+  live_.started = true;
+  live_.com0 = Com(m, live_.s.q);
+  live_.ycom_max = live_.com0.y();
+}
 
-  Vec2 com0(0, 0);
-  double clearance_max = -1e9, ycom_max = -1e9;
-  bool started = false;
-  long newton_fail = 0, penetration_steps = 0;
-  bool stopped = false;
-  auto t0 = Clock::now();
+bool Simulator::Advance(double dur, const std::array<double, SMA_MAX_CHANNELS>& on,
+                        bool step_start) {
+  const Model& m = model_;
+  const OptionsDef& op = scene_.options;
+  State& s = live_.s;
+  RunResult& res = live_.res;
+  const int nc = static_cast<int>(m.coils.size()), ns = res.segments;
+  if (live_.stopped || dur <= 0) return !live_.stopped;
+  drag_ = live_.started ? 0.0 : op.settle_drag;
+  if (live_.started && step_start) SampleEnergy();
+  for (int c = 0; c < nc; ++c) {
+    int ch = m.coils[c].channel;
+    double u = ch >= 0 ? on[ch] : 0.0;
+    F0_[c] = s.force[c];
+    rate_[c] = m.cp.d_on * u - m.cp.d_off * (1.0 - u);
+  }
+  const double max_pen = op.max_penetration;
+  int nsteps = std::max(1, static_cast<int>(std::ceil(dur / op.dt - 1e-9)));
+  double h = dur / nsteps;
+  double t_iv = s.t;
+  for (int k = 0; k < nsteps; ++k) {
+    tau_ = k * h;
+    bool ok = true;
+    switch (op.integrator) {
+      case Integrator::kSymplecticEuler:
+        StepSymplectic(s, h);
+        break;
+      case Integrator::kRk4:
+        StepRk4(s, h);
+        break;
+      case Integrator::kImplicitEuler:
+        ok = StepImplicit(s, h, res);
+        break;
+    }
+    ++res.steps;
+    s.t = t_iv + (k + 1) * h;
+    if (!ok) ++live_.newton_fail;
+    // Stops keep the dashpots in range whatever the integrator did.
+    for (int g = 0; g < ns; ++g) {
+      if (m.cp.stop_lo && s.xd[g] < 0.0) s.xd[g] = 0.0;
+      if (m.cp.stop_hi && s.xd[g] > m.segs[g].xd0) s.xd[g] = m.segs[g].xd0;
+    }
+    UpdateAnchors(m, s.q, s.v, s.anchors);
+    // Trouble checks: NaN, runaway speed (blow-up), penetration beyond the bound.
+    if (!s.q.allFinite() || !s.v.allFinite()) {
+      res.valid = false;
+      res.warnings.push_back("NaN in the state at t = " + Fmt(s.t) + " s: run stopped");
+      live_.stopped = true;
+      break;
+    }
+    double vmax = s.v.lpNorm<Eigen::Infinity>();
+    if (vmax > op.max_speed) {
+      res.valid = false;
+      res.warnings.push_back("blow-up: a particle reached " + Fmt(vmax) +
+                             " m/s at t = " + Fmt(s.t) + " s (limit " + Fmt(op.max_speed) +
+                             " m/s): run stopped, dt too large for " +
+                             IntegratorName(op.integrator) + "?");
+      live_.stopped = true;
+      break;
+    }
+    double clearance = 1e9, pen = 0.0;
+    for (int p = 0; p < m.n_shell; ++p) {
+      TerrainSample ts = m.terrain.At(s.q[2 * p]);
+      double gap = (s.q[2 * p + 1] - ts.h) * ts.n.y();
+      clearance = std::min(clearance, gap);
+      pen = std::max(pen, -gap);
+    }
+    res.max_penetration_mm = std::max(res.max_penetration_mm, 1e3 * pen);
+    if (pen > max_pen) ++live_.penetration_steps;
+    if (live_.started) {
+      live_.clearance_max = std::max(live_.clearance_max, clearance);
+      live_.ycom_max = std::max(live_.ycom_max, Com(m, s.q).y());
+    }
+    Record();
+  }
+  ForceAt(dur, s.force);
+  for (int c = 0; c < nc; ++c)
+    res.max_coil_force_mN = std::max(res.max_coil_force_mN, 1e3 * s.force[c]);
+  return !live_.stopped;
+}
 
-  // Intervals: first the settle (all off), then the player's periods merged while equal.
+RunResult Simulator::Run(bool record_traj) {
+  Begin(record_traj);
+  drive_.Start();
+  const double t_end = scene_.drive.settle + scene_.drive.duration;
+  const State& s = live_.s;
+  // The player's periods merged while equal (no step boundary inside: energy is sampled there).
   DriveInterval pending;
   bool have_pending = false;
-  auto next_merged = [&](DriveInterval& out) {
-    if (!started) {
-      out = DriveInterval();
-      out.duration = t_settle;
-      return;
-    }
-    out = have_pending ? pending : drive_.Next();
+  while (!live_.stopped && s.t < t_end - 1e-12) {
+    DriveInterval iv = have_pending ? pending : drive_.Next();
     have_pending = false;
-    // Merge following equal intervals (no step boundary inside: energy is sampled there).
-    while (s.t + out.duration < t_end - 1e-12) {
+    while (s.t + iv.duration < t_end - 1e-12) {
       DriveInterval nx = drive_.Next();
-      if (nx.on == out.on && !nx.step_start) {
-        out.duration += nx.duration;
+      if (nx.on == iv.on && !nx.step_start) {
+        iv.duration += nx.duration;
       } else {
         pending = nx;
         have_pending = true;
         break;
       }
     }
-  };
-
-  const double max_pen = op.max_penetration;
-  while (!stopped && s.t < t_end - 1e-12) {
-    if (!started && t_settle <= 0.0) {
-      started = true;
-      drive_.Start();
-      com0 = Com(m, s.q);
-    }
-    DriveInterval iv;
-    next_merged(iv);
-    drag_ = started ? 0.0 : op.settle_drag;
-    if (started && iv.step_start) sample_energy();
     double dur = std::min(iv.duration, t_end - s.t);
     if (dur <= 0) break;
-    for (int c = 0; c < nc; ++c) {
-      int ch = m.coils[c].channel;
-      double on = ch >= 0 ? iv.on[ch] : 0.0;
-      F0_[c] = s.force[c];
-      rate_[c] = m.cp.d_on * on - m.cp.d_off * (1.0 - on);
-    }
-    int nsteps = std::max(1, static_cast<int>(std::ceil(dur / op.dt - 1e-9)));
-    double h = dur / nsteps;
-    double t_iv = s.t;
-    for (int k = 0; k < nsteps; ++k) {
-      tau_ = k * h;
-      bool ok = true;
-      switch (op.integrator) {
-        case Integrator::kSymplecticEuler:
-          StepSymplectic(s, h);
-          break;
-        case Integrator::kRk4:
-          StepRk4(s, h);
-          break;
-        case Integrator::kImplicitEuler:
-          ok = StepImplicit(s, h, res);
-          break;
-      }
-      ++res.steps;
-      s.t = t_iv + (k + 1) * h;
-      if (!ok) ++newton_fail;
-      // Stops keep the dashpots in range whatever the integrator did.
-      for (int g = 0; g < ns; ++g) {
-        if (m.cp.stop_lo && s.xd[g] < 0.0) s.xd[g] = 0.0;
-        if (m.cp.stop_hi && s.xd[g] > m.segs[g].xd0) s.xd[g] = m.segs[g].xd0;
-      }
-      UpdateAnchors(m, s.q, s.v, s.anchors);
-      // Trouble checks: NaN, runaway speed (blow-up), penetration beyond the bound.
-      if (!s.q.allFinite() || !s.v.allFinite()) {
-        res.valid = false;
-        res.warnings.push_back("NaN in the state at t = " + Fmt(s.t) + " s: run stopped");
-        stopped = true;
-        break;
-      }
-      double vmax = s.v.lpNorm<Eigen::Infinity>();
-      if (vmax > op.max_speed) {
-        res.valid = false;
-        res.warnings.push_back("blow-up: a particle reached " + Fmt(vmax) +
-                               " m/s at t = " + Fmt(s.t) + " s (limit " + Fmt(op.max_speed) +
-                               " m/s): run stopped, dt too large for " +
-                               IntegratorName(op.integrator) + "?");
-        stopped = true;
-        break;
-      }
-      double clearance = 1e9, pen = 0.0;
-      for (int p = 0; p < m.n_shell; ++p) {
-        TerrainSample ts = m.terrain.At(s.q[2 * p]);
-        double gap = (s.q[2 * p + 1] - ts.h) * ts.n.y();
-        clearance = std::min(clearance, gap);
-        pen = std::max(pen, -gap);
-      }
-      res.max_penetration_mm = std::max(res.max_penetration_mm, 1e3 * pen);
-      if (pen > max_pen) ++penetration_steps;
-      if (started) {
-        clearance_max = std::max(clearance_max, clearance);
-        ycom_max = std::max(ycom_max, Com(m, s.q).y());
-      }
-      record();
-    }
-    ForceAt(dur, s.force);
-    for (int c = 0; c < nc; ++c)
-      res.max_coil_force_mN = std::max(res.max_coil_force_mN, 1e3 * s.force[c]);
-    if (!started && s.t >= t_settle - 1e-12) {
-      started = true;
-      drive_.Start();
-      com0 = Com(m, s.q);
-      ycom_max = com0.y();
-    }
+    Advance(dur, iv.on, iv.step_start);
   }
-  res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  sample_energy();
+  return Finish();
+}
+
+RunResult Simulator::Finish() {
+  const Model& m = model_;
+  const OptionsDef& op = scene_.options;
+  State& s = live_.s;
+  RunResult& res = live_.res;
+  const int ns = res.segments;
+  const double max_pen = op.max_penetration;
+  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - live_.t0).count();
+  SampleEnergy();
   for (auto& w : drive_.TakeWarnings()) res.warnings.push_back(w);
-  if (newton_fail)
+  if (live_.newton_fail)
     res.warnings.push_back("Newton did not converge to options.newton_tol in " +
-                           std::to_string(newton_fail) + " of " + std::to_string(res.steps) +
+                           std::to_string(live_.newton_fail) + " of " + std::to_string(res.steps) +
                            " steps");
-  if (penetration_steps) {
+  if (live_.penetration_steps) {
     res.warnings.push_back("penetration beyond " + Fmt(1e3 * max_pen) + " mm in " +
-                           std::to_string(penetration_steps) + " steps (max " +
+                           std::to_string(live_.penetration_steps) + " steps (max " +
                            Fmt(res.max_penetration_mm) + " mm)");
   }
-  res.sim_s = s.t - t_settle;
+  res.sim_s = s.t - scene_.drive.settle;
+  const Vec2 com0 = live_.com0;
   Vec2 com1 = Com(m, s.q);
   TerrainSample t0s = m.terrain.At(com0.x());
   Vec2 dc = com1 - com0;
@@ -260,8 +279,8 @@ RunResult Simulator::Run(bool record_traj) {
   res.distance_mm = 1e3 * dc.x();
   res.rise_mm = 1e3 * dc.y();
   res.climb_mm = 1e3 * dc.dot(t0s.t);
-  res.jump_height_mm = 1e3 * std::max(0.0, ycom_max - com0.y());
-  res.clearance_mm = 1e3 * std::max(0.0, clearance_max);
+  res.jump_height_mm = 1e3 * std::max(0.0, live_.ycom_max - com0.y());
+  res.clearance_mm = 1e3 * std::max(0.0, live_.clearance_max);
   res.xd_end.assign(s.xd.data(), s.xd.data() + ns);
   for (const CoilSeg& sg : m.segs) res.xd_natural.push_back(sg.xd0);
   for (const Coil& c : m.coils) {

@@ -1,6 +1,8 @@
 // One run of a scene: drive, integrate, watch for numerical trouble, collect metrics.
 #pragma once
 
+#include <array>
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -51,11 +53,38 @@ class Simulator {
  public:
   // Resolves the table (next to the scene, then in tables_dir) and compiles the model.
   Simulator(const SceneDef& scene, const std::string& tables_dir);
+  // Without a table: the coils are wired to `channel_names` (a board's labels), `driven` as in
+  // CompileModel. Only the incremental API below makes sense then (smatwin serve/replay).
+  Simulator(const SceneDef& scene, const std::vector<std::string>& channel_names,
+            const std::vector<bool>& driven);
   RunResult Run(bool record_traj);
   const Model& model() const { return model_; }
   std::string table_path() const { return table_path_; }
 
+  // Incremental use, with the drive given from outside (Run is Begin, the table's intervals,
+  // Finish): Begin places the robot and settles it (drive.settle, all off, settle drag);
+  // Advance integrates `dur` seconds with channel c driven at on[c] (1 high, 0 low, or a
+  // high fraction), false once numerical trouble stopped the run; Finish returns the metrics
+  // since the end of the settle. drive.duration only bounds the settle here.
+  void Begin(bool record_traj);
+  bool Advance(double dur, const std::array<double, SMA_MAX_CHANNELS>& on, bool step_start);
+  RunResult Finish();
+  const State& state() const { return live_.s; }
+  Vec2 CenterOfMass() const;
+  const RunResult& partial() const { return live_.res; }  // warnings and counters so far
+
  private:
+  struct Live {  // between Begin and Finish
+    RunResult res;
+    State s;
+    bool record_traj = false, started = false, stopped = false;
+    double next_frame = 0.0, clearance_max = -1e9, ycom_max = -1e9;
+    Vec2 com0 = Vec2::Zero();
+    long newton_fail = 0, penetration_steps = 0;
+    std::chrono::steady_clock::time_point t0;
+  };
+  void Record();
+  void SampleEnergy();
   // Active force of every coil at time tau into the current drive interval.
   void ForceAt(double tau, Vec& out) const;
   bool StepImplicit(State& s, double h, RunResult& res);
@@ -71,6 +100,7 @@ class Simulator {
   Vec F0_, rate_;    // per coil, at the start of the current interval
   double tau_ = 0;   // time into the current interval at the start of the step
   double drag_ = 0;  // 1/s, settle drag (0 once the pattern runs)
+  Live live_;
 };
 
 std::string ResolveTable(const SceneDef& scene, const std::string& tables_dir);
