@@ -291,3 +291,13 @@ def test_record_until_end_stops_when_a_finite_pattern_ends(posix_board, tmp_path
     end = [e for e in events if e["kind"] == "run" and e["a"] == 0]
     assert len(end) == 1 and end[0]["b"] == 0  # ended by itself ("done")
     assert end[0]["tick"] - events[0]["tick"] == 600
+
+
+def test_a_board_that_dies_while_recording_is_a_lost_link(tmp_path):
+    with api.connect("posix://?virtual_time=1") as s:
+        s.flash(small_table())
+        s.run("P0")
+        s.board.kill()
+        with pytest.raises(LinkLostError) as e:
+            s.record(tmp_path / "r.jsonl", 1.0)
+        assert e.value.code == ExitCode.LINK_LOST

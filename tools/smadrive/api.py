@@ -187,6 +187,11 @@ class Session:
                 f"{describe(self.address)}: {e.message}",
                 "the link dropped: check the cable and the board's power, then retry",
             ) from None
+        except OSError as e:  # the port itself failed (unplugged, the emulator died)
+            raise LinkLostError(
+                f"{describe(self.address)}: the port failed: {e}",
+                "the link dropped: check the cable and the board's power, then retry",
+            ) from None
 
     def run(self, pattern: str | int) -> int:
         """Start a pattern (name or index); returns its index. Refused when faulted."""
