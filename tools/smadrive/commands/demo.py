@@ -48,7 +48,10 @@ def edge_check(table: bytes, pattern: int, events: list[dict]) -> str:
 
 
 @click.command("demo")
-@click.option("--source", default="tools/patterns/circular.toml", show_default=True)
+@click.option(
+    "--source",
+    help="pattern source (default: the repository's tools/patterns/circular.toml)",
+)
 @click.option("--pattern", default="BF", show_default=True)
 @click.option("--board", "address", default="qemu://?channels=9", show_default=True)
 @click.option("--run-for", default="5s", show_default=True, metavar="TIME", help="board time")
@@ -58,6 +61,7 @@ def edge_check(table: bytes, pattern: int, events: list[dict]) -> str:
 def command(source, pattern, address, run_for, duration, out_dir) -> None:
     """Run the whole path with no board attached and print the prediction and the plots."""
     from smadrive import api
+    from smadrive.boards import ROOT
     from smadrive.commands import check as check_cmd
     from smadrive.commands import compile as compile_cmd
     from smadrive.commands import show as show_cmd
@@ -66,6 +70,12 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
     from smadrive.simulate import simulate, twin_supports
     from smadrive.table import decode
 
+    if source is None:
+        source = str(ROOT / "tools" / "patterns" / "circular.toml")
+        try:
+            source = str(Path(source).relative_to(Path.cwd()))
+        except ValueError:
+            pass  # not below the working directory: keep the absolute path
     t_all = time.monotonic()
     ctx = click.get_current_context()
     out = Path(out_dir)
