@@ -301,3 +301,13 @@ def test_a_board_that_dies_while_recording_is_a_lost_link(tmp_path):
         with pytest.raises(LinkLostError) as e:
             s.record(tmp_path / "r.jsonl", 1.0)
         assert e.value.code == ExitCode.LINK_LOST
+
+
+def test_flash_stops_a_running_pattern_first(posix_board):
+    with connect(posix_board) as s:
+        s.flash(small_table(name="old"))
+        s.run("old")
+        assert s.status()["state"] == "running"
+        r = s.flash(small_table(name="new"))
+        assert r.stopped_run and not r.skipped
+        assert s.status()["state"] == "idle" and s.info().crc == crc(small_table(name="new"))
