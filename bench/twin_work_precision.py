@@ -133,21 +133,25 @@ def pwm(quick: bool) -> None:
 
 
 def jump(quick: bool) -> None:
+    """The Fig. 8 scene at k_bend 0.0015 with 600 mN coils, where the twin does jump."""
     scene = SCENES / "fig8-jump.toml"
-    ref = run(scene, "--dt", "0.5 ms")
-    h0 = ref["jump_height_mm"]
-    print(
-        f"\n### Fig. 8 jump scene, metric: centre-of-mass rise (reference implicit 0.5 ms: {h0:.3f} mm, "
-        f"clearance {ref['clearance_mm']:.3f} mm)\n"
-    )
-    lines = header("COM rise mm")
-    for dt in ("1 ms", "2 ms", "5 ms", "10 ms"):
-        r = best_of(1, scene, "--dt", dt)
-        lines.append(row(f"implicit_euler {dt}", r, h0, "jump_height_mm"))
-    if not quick:
-        r = best_of(1, scene, "--integrator", "rk4", "--dt", "50 us")
-        lines.append(row("rk4 50 us", r, h0, "jump_height_mm"))
-    print("\n".join(lines))
+    kb = sets('shell.k_bend = "0.0015 N*m/rad"')
+    ref = run(scene, "--dt", "0.5 ms", *kb)
+    for key, name in (("clearance_mm", "clearance"), ("jump_height_mm", "COM rise")):
+        h0 = ref[key]
+        print(
+            f"\n### Fig. 8 jump, 600 mN, k_bend 0.0015 (where the twin jumps), metric: {name} "
+            f"(reference implicit Euler 0.5 ms: {h0:.3f} mm)\n"
+        )
+        lines = header(f"{name} mm")
+        for dt in ("1 ms", "2 ms", "5 ms", "10 ms"):
+            r = best_of(1, scene, "--dt", dt, *kb)
+            lines.append(row(f"implicit_euler {dt}", r, h0, key))
+        if not quick and key == "clearance_mm":
+            for integ in ("rk4", "symplectic_euler"):
+                r = best_of(1, scene, "--integrator", integ, "--dt", "50 us", *kb)
+                lines.append(row(f"{integ} 50 us", r, h0, key))
+        print("\n".join(lines))
 
 
 def main() -> None:

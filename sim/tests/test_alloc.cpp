@@ -1,0 +1,59 @@
+// A step allocates nothing: the number of heap allocations of a run does not grow with the
+// number of steps (global operator new counted; implicit and explicit integrators).
+#include <cassert>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+
+#include "twin_test.hpp"
+
+static long g_allocs = 0;
+
+void* operator new(std::size_t n) {
+  ++g_allocs;
+  void* p = std::malloc(n ? n : 1);
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace smatwin;
+using namespace smatwin_test;
+
+namespace {
+
+long AllocsOfRun(const std::vector<std::string>& sets) {
+  SceneDef sc = Scene("test-crawl-0.6.bin", "BF", sets);
+  Simulator sim(sc, "");
+  long before = g_allocs;
+  RunResult r = sim.Run(true);
+  assert(r.valid);
+  return g_allocs - before;
+}
+
+void test_allocations_do_not_grow_with_steps() {
+  for (const char* integ : {"implicit_euler", "symplectic_euler"}) {
+    std::string dt = std::string(integ) == "implicit_euler" ? "5 ms" : "50 us";
+    std::vector<std::string> base = {std::string("options.integrator = \"") + integ + "\"",
+                                     "options.dt = \"" + dt + "\""};
+    auto with = [&](const char* dur) {
+      auto v = base;
+      v.push_back(std::string("drive.duration = \"") + dur + "\"");
+      return v;
+    };
+    long a1 = AllocsOfRun(with("1 s")), a2 = AllocsOfRun(with("3 s"));
+    std::printf("  %s: %ld allocations for 1 s, %ld for 3 s\n", integ, a1, a2);
+    // Warning strings may differ by a few; steps (hundreds more) must add none.
+    assert(a2 - a1 <= 4);
+  }
+  std::printf("ok no allocation per step\n");
+}
+
+}  // namespace
+
+int main() {
+  setvbuf(stdout, nullptr, _IONBF, 0);
+  test_allocations_do_not_grow_with_steps();
+  return 0;
+}
