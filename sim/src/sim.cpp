@@ -128,10 +128,10 @@ void Simulator::Begin(bool record_traj) {
   live_.record_traj = record_traj;
   // Outputs grow at most once per PWM period (energy) and per frame: reserve them so that
   // stepping allocates nothing (test_alloc).
-  const double t_end = scene_.drive.settle + scene_.drive.duration;
+  const double run_s = scene_.drive.settle + scene_.drive.duration;
   live_.res.energy.reserve(static_cast<size_t>(scene_.drive.duration / 0.01) + 4);
   if (record_traj)
-    live_.res.traj.reserve((static_cast<size_t>(t_end / op.traj_interval) + 4) * (1 + nd));
+    live_.res.traj.reserve((static_cast<size_t>(run_s / op.traj_interval) + 4) * (1 + nd));
   Record();
   live_.t0 = std::chrono::steady_clock::now();
 

@@ -44,8 +44,8 @@ void test_allocations_do_not_grow_with_steps() {
     };
     long a1 = AllocsOfRun(with("1 s")), a2 = AllocsOfRun(with("3 s"));
     std::printf("  %s: %ld allocations for 1 s, %ld for 3 s\n", integ, a1, a2);
-    // Warning strings may differ by a few; steps (hundreds more) must add none.
-    assert(a2 - a1 <= 4);
+    // Three times the steps, the same allocations: none happens inside the step loop.
+    assert(a2 == a1);
   }
   std::printf("ok no allocation per step\n");
 }
