@@ -1,8 +1,14 @@
-"""hil fixtures: a `board` chosen by --board (default posix), and a connected protocol `link`.
+"""hil fixtures: the board under test chosen by --board, its data file, and a connected link.
 
-A board fixture yields a Board: where to open its serial port (a pyserial URL), its channel
-count, and whether time is virtual (edge timestamps then match the schedule exactly). New
-boards (qemu-mps2, a real STM32F4 on /dev/ttyACM0) add a factory to BOARDS.
+    pytest hil --board posix            the posix port on a pty (default)
+    pytest hil --board qemu             the mps2-an386 image in QEMU
+    pytest hil --board twin             the twin's virtual board (smatwin serve)
+    pytest hil --board /dev/ttyACM0     a real board (data: hil/boards/bench.toml)
+
+`target` (hil/targets.py) is what the suite's tests use; `board` and `link` (hil/smaproto.py)
+are the first smoke tests' fixtures, kept for test_posix_*.py and test_qemu_smoke.py.
+Markers (pytest.ini): quick, destructive (needs a power cut), hardware (real boards only),
+slow (only with --run-slow). See docs/hil.md.
 """
 
 from __future__ import annotations
@@ -18,17 +24,117 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 import smaproto
+import targets
 
 ROOT = Path(__file__).resolve().parent.parent
 POSIX_BIN = ROOT / "build" / "host" / "firmware" / "ports" / "posix" / "sma_posix"
 
 
 def pytest_addoption(parser):
-    parser.addoption("--board", default="posix", help="board to test: posix (default)")
-    parser.addoption("--channels", default="9", help="posix: channel count, 9 or 22")
+    parser.addoption(
+        "--board",
+        default="posix",
+        help="board to test: posix (default), qemu, twin, or a pyserial URL of a real board",
+    )
+    parser.addoption(
+        "--channels", default="9", help="emulated boards: 9 or 22 channels"
+    )
+    parser.addoption(
+        "--board-data",
+        default=None,
+        help="board data file (default hil/boards/<board>.toml, bench.toml for a URL)",
+    )
     parser.addoption(
         "--sma-posix", default=str(POSIX_BIN), help="posix: path to sma_posix"
     )
+    parser.addoption(
+        "--run-slow", action="store_true", help="also run tests marked slow"
+    )
+    parser.addoption(
+        "--seed", default="1", help="seed of the random cut points and noise"
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--run-slow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --run-slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="session")
+def bdata(request) -> targets.BoardData:
+    return targets.board_data(
+        request.config.getoption("--board"), request.config.getoption("--board-data")
+    )
+
+
+@pytest.fixture(scope="session")
+def seed(request) -> int:
+    return int(request.config.getoption("--seed"))
+
+
+def _skip_reason(request, data: targets.BoardData) -> str | None:
+    """Why the board under test cannot run this test at all (None: it can)."""
+    from smadrive import boards as sb
+
+    node = request.node
+    if data.kind == "posix":
+        exe = Path(request.config.getoption("--sma-posix"))
+        if not exe.exists():
+            return f"posix port not built: {exe} missing (cmake --build --preset host)"
+    if data.kind == "qemu":
+        import shutil
+
+        if shutil.which("qemu-system-arm") is None:
+            return "qemu-system-arm not installed"
+        if not sb.find_mps2_elf().exists():
+            return f"mps2 image not built: {sb.MPS2_ELF} (cmake --build --preset arm)"
+    twin_ok = sb.TWIN_EXE.exists() and sb.twin_serves(sb.TWIN_EXE)
+    if data.kind == "twin" and not twin_ok:
+        return (
+            f"twin virtual board not available yet: {sb.TWIN_EXE} has no `serve` "
+            "command (issue 5 item 1, in progress)"
+        )
+    if node.get_closest_marker("hardware") and data.kind != "serial":
+        return f"hardware only: {data.name} is emulated"
+    if node.get_closest_marker("destructive") and not data.can_kill:
+        return f"destructive: {data.name} cannot be power-cut (board data can_kill = false)"
+    return None
+
+
+@pytest.fixture
+def target(request, bdata, tmp_path):
+    """The board under test, booted on a fresh flash (emulated) or opened (real board)."""
+    reason = _skip_reason(request, bdata)
+    if reason:
+        pytest.skip(reason)
+    address = request.config.getoption("--board")
+    channels = int(request.config.getoption("--channels"))
+    if bdata.kind == "serial":
+        channels = bdata.channels
+    t = targets.Target(
+        bdata,
+        address,
+        tmp_path,
+        channels,
+        posix_exe=Path(request.config.getoption("--sma-posix")),
+    )
+    t.boot()
+    if bdata.kind == "serial":
+        lk = t.link()
+        t.channels = lk.identify()["channels"]
+        lk.stop()
+        st = lk.status()
+        if st["state"] == "fault":
+            lk.clear_fault()
+    yield t
+    t.close()
+
+
+# ---- the first smoke tests' fixtures (test_posix_*.py, test_qemu_smoke.py) ----
 
 
 @dataclass
@@ -57,9 +163,8 @@ def start_posix(request, tmp_path: Path, channels: int, extra: list[str] = ()) -
         str(flash),
         "--channels",
         str(channels),
-        "--virtual-time",
-        *extra,
     ]
+    cmd += ["--virtual-time", *extra]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -90,7 +195,7 @@ BOARDS = {"posix": start_posix}
 def board(request, tmp_path):
     name = request.config.getoption("--board")
     if name not in BOARDS:
-        pytest.skip(f"unknown --board {name} (known: {', '.join(BOARDS)})")
+        pytest.skip(f"the smoke tests know boards {', '.join(BOARDS)}, not {name}")
     b = BOARDS[name](request, tmp_path, int(request.config.getoption("--channels")))
     yield b
     stop_board(b)
