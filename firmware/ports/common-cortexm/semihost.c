@@ -1,7 +1,8 @@
 /* ARM semihosting via BKPT 0xAB: what QEMU's -semihosting-config implements for M-profile. */
 #include "semihost.h"
 
-#include "../common-cortexm/cm_libc.h"
+#include "cm_libc.h"
+#include "cm_startup.h"
 
 enum {
   SYS_OPEN = 0x01,
@@ -98,4 +99,38 @@ void sh_write_hex32(uint32_t v) {
   for (int i = 0; i < 8; i++) buf[2 + i] = digits[(v >> (28 - 4 * i)) & 0xFu];
   buf[10] = '\0';
   sh_write0(buf);
+}
+
+/*
+ * Semihosting without a host: a BKPT 0xAB with no debugger (QEMU run without
+ * -semihosting-config, a board without a probe) escalates to HardFault. This
+ * handler, linked only into images that use semihosting, makes such a call return -1 instead,
+ * so the firmware runs on (the mps2 flash then lives in RAM only). Any other fault goes on to
+ * the default fault path.
+ */
+void HardFault_Handler(void) __attribute__((naked));
+void sh_hardfault(uint32_t *frame) __attribute__((used));
+
+void HardFault_Handler(void) {
+  __asm volatile(
+      "tst lr, #4\n"
+      "ite eq\n"
+      "mrseq r0, msp\n"
+      "mrsne r0, psp\n"
+      "b sh_hardfault\n");
+}
+
+#define SCB_HFSR (*(volatile uint32_t *)0xE000ED2Cu)
+#define HFSR_DEBUGEVT (1u << 31)
+
+void sh_hardfault(uint32_t *frame) {
+  const uint32_t pc = frame[6];
+  /* The stacked PC at a semihosting BKPT identifies the case (QEMU does not set DEBUGEVT). */
+  if (*(const volatile uint16_t *)(uintptr_t)pc == 0xBEABu) {
+    SCB_HFSR = HFSR_DEBUGEVT; /* write 1 to clear, if set */
+    frame[6] = pc + 2u;       /* resume after the BKPT */
+    frame[0] = 0xFFFFFFFFu;   /* r0: the call failed */
+    return;
+  }
+  cm_default_handler();
 }
