@@ -178,7 +178,14 @@ uint8_t sma_store_end(sma_store *s, sma_table *t, uint8_t channels, uint16_t tic
   st = (uint8_t)sma_table_validate_poll(t, hal_flash_slot_ptr(s->target) + SMA_STORE_HDR,
                                         s->up_length, err, kick_watchdog, NULL);
   if (st == SMA_OK && t->crc != s->up_crc) st = SMA_S_UPLOAD_CRC;
-  if (st == SMA_OK) st = sma_store_fits_board(t, channels, tick_us);
+  if (st == SMA_OK) {
+    st = sma_store_fits_board(t, channels, tick_us);
+    /* E_TICK is a table error: the reply locates it at the tick_us field (pattern-table.md 3). */
+    if (st == (uint8_t)SMA_E_TICK) {
+      err->code = SMA_E_TICK;
+      err->offset = 12;
+    }
+  }
   if (st != SMA_OK) {
     load_active(s, t);
     return st;
