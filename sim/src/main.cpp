@@ -85,7 +85,8 @@ std::string ResultJson(const SceneDef& sc, const Simulator& sim, const RunResult
     << ", \"clearance_mm\": " << metric(r.clearance_mm);
   o << ", \"sim_s\": " << Num(r.sim_s) << ", \"wall_s\": " << Num(r.wall_s)
     << ", \"steps\": " << r.steps << ", \"newton_iters\": " << r.newton_iters
-    << ", \"force_evals\": " << r.force_evals << ", \"factorizations\": " << r.factorizations;
+    << ", \"force_evals\": " << r.force_evals << ", \"factorizations\": " << r.factorizations
+    << ", \"step_splits\": " << r.step_splits;
   o << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
     << ", \"chord\": " << (r.chord ? "true" : "false")
     << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
