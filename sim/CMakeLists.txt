@@ -13,9 +13,10 @@ target_compile_options(smatwin_core PRIVATE -O2)
 
 set(SMATWIN_TABLES_DIR ${CMAKE_CURRENT_BINARY_DIR}/tables)
 add_executable(smatwin src/main.cpp)
-target_link_libraries(smatwin PRIVATE smatwin_core)
+target_link_libraries(smatwin PRIVATE smatwin_core smatwin_serve)
 target_compile_options(smatwin PRIVATE -Wall -Wextra -Werror -O2)
 target_compile_definitions(smatwin PRIVATE SMATWIN_TABLES_DIR="${SMATWIN_TABLES_DIR}")
 
 include(tables.cmake)
 add_subdirectory(tests)
+add_subdirectory(serve)
