@@ -10,6 +10,7 @@
 
 #include "npy.hpp"
 #include "scene.hpp"
+#include "serve.hpp"
 #include "sim.hpp"
 
 #ifndef SMATWIN_TABLES_DIR
@@ -36,7 +37,10 @@ const char* kUsage =
     "  --dt \"2 ms\"            time step\n"
     "  --integrator NAME      symplectic_euler | rk4 | implicit_euler\n"
     "  --fidelity NAME        full | pwm_average | lumped\n"
-    "  --set 'key = value'    any scene key, TOML syntax (repeatable)\n";
+    "  --set 'key = value'    any scene key, TOML syntax (repeatable)\n"
+    "       smatwin serve (--pty PATH | --tcp PORT) ...   the twin as a virtual board\n"
+    "       smatwin replay --table T.bin --pattern NAME --edges FILE ...   check and\n"
+    "                                   predict recorded edges (smatwin serve|replay --help)\n";
 
 std::string JsonStr(const std::string& s) {
   std::string o = "\"";
@@ -135,6 +139,15 @@ double Quantity(const std::string& flag, const std::string& v, const std::string
 int main(int argc, char** argv) {
   try {
     Args a;
+    if (argc >= 2 && (std::string(argv[1]) == "serve" || std::string(argv[1]) == "replay")) {
+      std::vector<std::string> rest(argv + 2, argv + argc);
+      const bool serve = std::string(argv[1]) == "serve";
+      if (rest.size() == 1 && (rest[0] == "--help" || rest[0] == "-h")) {
+        std::fputs(serve ? kServeUsage : kReplayUsage, stdout);
+        return 0;
+      }
+      return serve ? ServeMain(rest) : ReplayMain(rest);
+    }
     if (argc < 3) {
       std::fputs(kUsage, stderr);
       return 2;
