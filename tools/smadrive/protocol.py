@@ -39,6 +39,7 @@ UPLOAD_BEGIN, UPLOAD_BLOCK, UPLOAD_END = 0x10, 0x11, 0x12
 RUN, STOP, ESTOP, CLEAR_FAULT = 0x20, 0x21, 0x22, 0x23
 HEARTBEAT, TELEMETRY_CFG = 0x30, 0x31
 TELEMETRY, ERROR, REPLY = 0x70, 0x7F, 0x80
+MOTION = 0x71  # twin-only: predicted motion (protocol.md section 7.1); boards never send it
 
 TYPE_NAMES = {
     CONNECT: "connect",
@@ -235,6 +236,28 @@ class Event:
     b: int
 
 
+@dataclass
+class Motion:
+    """One twin motion sample (protocol.md 7.1): board tick, centre of mass, ring rotation,
+    shell particles on the ground, active force of the coil on each channel."""
+
+    tick: int
+    com_x_mm: float
+    com_y_mm: float
+    angle_rad: float
+    contacts: int
+    force_mN: list
+
+
+def parse_motion(p: bytes) -> Motion | None:
+    """Decode a MOTION payload; None if malformed."""
+    if len(p) < 18 or len(p) != 18 + 4 * p[4]:
+        return None
+    tick, n, contacts, x, y, a = struct.unpack_from("<IBBiii", p)
+    forces = struct.unpack_from(f"<{n}i", p, 18)
+    return Motion(tick, x * 1e-3, y * 1e-3, a * 1e-6, contacts, [f * 1e-3 for f in forces])
+
+
 class ProtocolError(SmadriveError):
     """The board answered a command with a non-zero status.
 
@@ -315,6 +338,7 @@ class Link:
     window: int = 1
     rxbuf: bytearray = field(default_factory=bytearray)
     events: list = field(default_factory=list)
+    motion: list = field(default_factory=list)  # Motion samples (twin only)
     next_event_seq: int | None = None
     bad_frames: int = 0
     retransmits: int = 0
@@ -362,6 +386,10 @@ class Link:
                 continue
             if f.type == TELEMETRY:
                 self._telemetry(f.payload)
+            elif f.type == MOTION:
+                m = parse_motion(f.payload)
+                if m is not None:  # not a reply: never a reason to retransmit
+                    self.motion.append(m)
             else:
                 frames.append(f)
         return frames
