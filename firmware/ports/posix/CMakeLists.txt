@@ -12,3 +12,18 @@ if(Python3_FOUND)
            COMMAND ${Python3_EXECUTABLE} ${SMA_ROOT}/hil/check_trace.py $<TARGET_FILE:sma_posix>
                    ${CMAKE_CURRENT_BINARY_DIR}/trace-test)
 endif()
+
+# valgrind-clean: the posix port installs a table, plays it for 5 s of virtual time and exits,
+# with no invalid access and no leak (issue 7: the host port under valgrind in CI).
+find_program(VALGRIND valgrind)
+if(VALGRIND AND NOT SMA_SANITIZE)
+  foreach(case circular:9 sphere:22)
+    string(REPLACE ":" ";" parts ${case})
+    list(GET parts 0 vec)
+    list(GET parts 1 ch)
+    add_test(NAME posix_valgrind_${vec}
+             COMMAND sh -c "rm -f \"$1\" && exec \"$0\" -q --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=definite,indirect \"$2\" --flash \"$1\" --channels ${ch} --virtual-time --install \"$3\" --run 0 --trace \"$1.trace\" --exit-after-ticks 50000"
+                     ${VALGRIND} ${CMAKE_CURRENT_BINARY_DIR}/valgrind-${vec}.flash
+                     $<TARGET_FILE:sma_posix> ${SMA_VECTORS}/valid/${vec}/table.bin)
+  endforeach()
+endif()
