@@ -169,6 +169,7 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
     jcur_valid = false;
     cur_modes = out.modes;
     rnorm = rn;
+    ws_.last_correction = step;
     if (ok && step <= op.newton_tol) {
       converged = true;
       break;
@@ -182,6 +183,34 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
   s.q += h * s.v;
   s.xd = ws_.xd_new;
   return converged;
+}
+
+bool Simulator::StepImplicitSplit(State& s, double h, RunResult& res, int depth) {
+  const Model& m = model_;
+  State& b = ws_.backup[depth];
+  b.q = s.q;  // same sizes after the first step: no allocation
+  b.v = s.v;
+  b.xd = s.xd;
+  b.anchors = s.anchors;
+  if (StepImplicit(s, h, res)) return true;
+  if (depth >= m.scene.options.newton_split) return false;
+  ++res.step_splits;
+  s.q = b.q;
+  s.v = b.v;
+  s.xd = b.xd;
+  s.anchors = b.anchors;
+  const double tau0 = tau_;
+  bool ok = StepImplicitSplit(s, 0.5 * h, res, depth + 1);
+  for (size_t g = 0; g < m.segs.size(); ++g) {
+    const int k = static_cast<int>(g);
+    if (m.cp.stop_lo && s.xd[k] < 0.0) s.xd[k] = 0.0;
+    if (m.cp.stop_hi && s.xd[k] > m.segs[g].xd0) s.xd[k] = m.segs[g].xd0;
+  }
+  UpdateAnchors(m, s.q, s.v, s.anchors);
+  tau_ = tau0 + 0.5 * h;
+  ok = StepImplicitSplit(s, 0.5 * h, res, depth + 1) && ok;
+  tau_ = tau0;
+  return ok;
 }
 
 double Simulator::ExplicitLimit() const {

@@ -88,7 +88,8 @@ struct OptionsDef {
   int newton_linesearch = 4;  // at most this many step halvings per Newton iteration
   int newton_freeze = 6;      // from this iteration on, non-smooth branches are frozen
   bool exact_hessian = true;  // false: Gauss-Newton bending, tension-only geometric stiffness
-  int newton_refactor = 0;    // refactorise every N iterations (0: first iteration only)
+  int newton_refactor = 0;    // refactorise every N iterations (0: only when a branch changes)
+  int newton_split = 3;       // halve a step where Newton fails, at most this deep
   Fidelity fidelity = Fidelity::kFull;
   double gravity = 9.81;  // m/s^2, along -y
   bool friction = true;

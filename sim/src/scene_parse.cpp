@@ -316,6 +316,7 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.Quantity("options.newton_tol", "length", &op.newton_tol, 1e-15, 1.0);
   r.Integer("options.newton_max_iter", &op.newton_max_iter, 1, 100);
   r.Integer("options.newton_refactor", &op.newton_refactor, 0, 100);
+  r.Integer("options.newton_split", &op.newton_split, 0, 7);
   r.Bool("options.exact_hessian", &op.exact_hessian);
   r.Integer("options.newton_freeze", &op.newton_freeze, 1, 100);
   r.Integer("options.newton_linesearch", &op.newton_linesearch, 0, 30);

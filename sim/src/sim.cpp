@@ -178,12 +178,15 @@ bool Simulator::Advance(double dur, const std::array<double, SMA_MAX_CHANNELS>& 
         StepRk4(s, h);
         break;
       case Integrator::kImplicitEuler:
-        ok = StepImplicit(s, h, res);
+        ok = StepImplicitSplit(s, h, res, 0);
         break;
     }
     ++res.steps;
     s.t = t_iv + (k + 1) * h;
-    if (!ok) ++live_.newton_fail;
+    if (!ok) {
+      ++live_.newton_fail;
+      live_.worst_correction = std::max(live_.worst_correction, ws_.last_correction);
+    }
     // Stops keep the dashpots in range whatever the integrator did.
     for (int g = 0; g < ns; ++g) {
       if (m.cp.stop_lo && s.xd[g] < 0.0) s.xd[g] = 0.0;
@@ -269,7 +272,8 @@ RunResult Simulator::Finish() {
   if (live_.newton_fail)
     res.warnings.push_back("Newton did not converge to options.newton_tol in " +
                            std::to_string(live_.newton_fail) + " of " + std::to_string(res.steps) +
-                           " steps");
+                           " steps (largest correction left " + Fmt(1e6 * live_.worst_correction) +
+                           " um)");
   if (live_.penetration_steps) {
     res.warnings.push_back("penetration beyond " + Fmt(1e3 * max_pen) + " mm in " +
                            std::to_string(live_.penetration_steps) + " steps (max " +

@@ -24,6 +24,7 @@ struct RunResult {
   double distance_mm = 0, climb_mm = 0, rise_mm = 0, jump_height_mm = 0, clearance_mm = 0;
   double sim_s = 0, wall_s = 0;
   long steps = 0, newton_iters = 0, factorizations = 0, force_evals = 0, newton_stalls = 0;
+  long step_splits = 0;  // implicit steps redone as two halves
   int particles = 0, dofs = 0, segments = 0, coils = 0;
   bool chord = false;
   double max_penetration_mm = 0;
@@ -47,6 +48,8 @@ struct Workspace {
   std::vector<double> jx, jcur, jalt, base;  // Jacobian values and the mass-only baseline
   Ldl ldl;
   bool analyzed = false;
+  double last_correction = 0;  // m, last Newton correction of the last step
+  State backup[8];             // per split depth
 };
 
 class Simulator {
@@ -74,7 +77,8 @@ class Simulator {
   const RunResult& partial() const { return live_.res; }  // warnings and counters so far
 
  private:
-  struct Live {  // between Begin and Finish
+  struct Live {                   // between Begin and Finish
+    double worst_correction = 0;  // m, of the steps where Newton did not converge
     RunResult res;
     State s;
     bool record_traj = false, started = false, stopped = false;
@@ -88,6 +92,9 @@ class Simulator {
   // Active force of every coil at time tau into the current drive interval.
   void ForceAt(double tau, Vec& out) const;
   bool StepImplicit(State& s, double h, RunResult& res);
+  // StepImplicit; where Newton does not converge, the step is redone as two halves (up to
+  // options.newton_split times deep).
+  bool StepImplicitSplit(State& s, double h, RunResult& res, int depth);
   void StepSymplectic(State& s, double h);
   void StepRk4(State& s, double h);
   double ExplicitLimit() const;

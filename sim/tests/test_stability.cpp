@@ -14,7 +14,11 @@ namespace {
 
 int NewtonFailures(const RunResult& r) {
   for (const auto& w : r.warnings)
-    if (w.find("Newton did not converge") != std::string::npos) return std::atoi(w.c_str() + 46);
+    if (w.find("Newton did not converge") != std::string::npos) {
+      int n = 0;
+      std::sscanf(w.c_str() + w.find(" in ") + 4, "%d", &n);
+      return n;
+    }
   return 0;
 }
 
