@@ -308,6 +308,8 @@ EdgeDiff CompareEdges(std::vector<Edge> expected, std::vector<Edge> seen, uint32
     if (e.tick <= end_tick) upto.push_back(e);
   auto diff = [&](const std::vector<Edge>& want) {
     EdgeDiff d;
+    d.expected_count = want.size();
+    d.cut = &want == &cut;
     size_t i = 0;
     while (i < want.size() && i < upto.size() && want[i] == upto[i]) ++i;
     d.compared = i;

@@ -57,7 +57,9 @@ struct EdgeDiff {
   size_t index = 0;  // of the first differing edge in tick order
   bool has_expected = false, has_seen = false;
   Edge expected, seen;
-  size_t compared = 0;  // edges that agreed
+  size_t compared = 0;        // edges that agreed
+  size_t expected_count = 0;  // edges expected up to T (with the end variant compared)
+  bool cut = false;           // the end variant compared: everything high falls at T
   std::string Message() const;
 };
 

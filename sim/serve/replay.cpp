@@ -196,9 +196,9 @@ int ReplayMain(const std::vector<std::string>& args) {
   std::vector<std::string> notes;
   std::vector<Edge> expected = ScheduleEdges(table, pat, start, end, &notes);
   EdgeDiff d = CompareEdges(expected, rec.edges, end, mode, table.channel_count);
-  size_t seen_n = 0, exp_n = 0;
+  size_t seen_n = 0;
   for (const Edge& e : rec.edges) seen_n += e.tick <= end;
-  for (const Edge& e : expected) exp_n += e.tick <= end;
+  const size_t exp_n = d.expected_count;
 
   // The motion the recorded edges cause: the robot settles, then each channel is driven at
   // the level the recording gives from the run's start on.
@@ -247,9 +247,9 @@ int ReplayMain(const std::vector<std::string>& args) {
 
   if (!d.match)
     std::fprintf(stderr, "smatwin replay: %s: %s\n", edges_path.c_str(), d.Message().c_str());
-  const char* mode_name = mode == EndMode::kCut       ? "cut"
-                          : mode == EndMode::kNatural ? "natural"
-                                                      : "either";
+  // How the recording ended, as compared: "cut" (everything high fell at the end tick: stop,
+  // fault, the process exiting) or "natural".
+  const char* mode_name = d.cut ? "cut" : "natural";
   if (json) {
     std::ostringstream o;
     auto metric = [&](double x) { return r.valid ? Num(x) : std::string("null"); };

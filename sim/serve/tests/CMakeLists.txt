@@ -4,7 +4,7 @@ foreach(src ${SMATWIN_SERVE_TESTS})
   get_filename_component(name ${src} NAME_WE)
   set(target serve_${name})
   add_executable(${target} ${src})
-  target_link_libraries(${target} PRIVATE smatwin_serve)
+  target_link_libraries(${target} PRIVATE smatwin_serve smatwin_test_support)
   target_compile_options(${target} PRIVATE -O2 -UNDEBUG)
   target_compile_definitions(${target} PRIVATE
     SMATWIN_TABLES_DIR="${CMAKE_BINARY_DIR}/sim/tables"

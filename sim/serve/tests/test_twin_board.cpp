@@ -1,0 +1,225 @@
+// Tests of the virtual board in-process: the firmware's protocol on the twin's hal, edges on
+// the schedule, motion frames, flash in a file.
+#include "twin_board.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+
+#include "edges.hpp"
+#include "table_writer.hpp"
+
+extern "C" {
+#include "sma/proto.h"
+}
+
+using namespace smatwin;
+
+namespace {
+
+struct Frame {
+  uint8_t type, seq;
+  std::vector<uint8_t> payload;
+};
+
+// The host side of the link, on the board's rings.
+struct Host {
+  TwinBoard& b;
+  uint8_t seq = 40;
+  std::vector<uint8_t> in;
+  std::vector<Frame> other;  // telemetry and motion frames received meanwhile
+
+  void Send(uint8_t type, const std::vector<uint8_t>& payload) {
+    std::vector<uint8_t> f(SMA_FRAME_HDR + payload.size() + SMA_FRAME_CRC);
+    f[0] = type;
+    f[1] = seq;
+    f[2] = 0;
+    std::copy(payload.begin(), payload.end(), f.begin() + SMA_FRAME_HDR);
+    std::vector<uint8_t> wire(SMA_COBS_MAX(f.size()) + 1);
+    size_t n = sma_frame_build(f.data(), payload.size(), wire.data(), wire.size());
+    b.Receive(wire.data(), n);
+  }
+  // Frames out of the board's TX so far.
+  std::vector<Frame> Drain() {
+    in.insert(in.end(), b.TxData(), b.TxData() + b.TxUsed());
+    b.TxConsume(b.TxUsed());
+    std::vector<Frame> out;
+    for (;;) {
+      auto z = std::find(in.begin(), in.end(), 0);
+      if (z == in.end()) break;
+      std::vector<uint8_t> chunk(in.begin(), z);
+      in.erase(in.begin(), z + 1);
+      int n = sma_cobs_decode(chunk.data(), chunk.size());
+      assert(n >= 7);
+      out.push_back(
+          {chunk[0], chunk[1], std::vector<uint8_t>(chunk.begin() + 3, chunk.begin() + n - 4)});
+    }
+    return out;
+  }
+  // One command and its reply (the board's main loop runs; time only with `tick`).
+  Frame Call(uint8_t type, const std::vector<uint8_t>& payload = {}) {
+    Send(type, payload);
+    for (int i = 0; i < 100; ++i) {
+      b.Poll();
+      for (Frame& f : Drain()) {
+        if (f.type == (type | 0x80) && f.seq == seq) {
+          ++seq;
+          return f;
+        }
+        other.push_back(f);
+      }
+    }
+    assert(false && "no reply");
+    return {};
+  }
+};
+
+std::vector<uint8_t> U32(uint32_t v) {
+  return {static_cast<uint8_t>(v), static_cast<uint8_t>(v >> 8), static_cast<uint8_t>(v >> 16),
+          static_cast<uint8_t>(v >> 24)};
+}
+
+void Upload(Host& h, const std::vector<uint8_t>& t) {
+  uint32_t crc;
+  std::memcpy(&crc, t.data() + t.size() - 4, 4);
+  std::vector<uint8_t> p = U32(static_cast<uint32_t>(t.size()));
+  std::vector<uint8_t> c = U32(crc);
+  p.insert(p.end(), c.begin(), c.end());
+  assert(h.Call(SMA_MSG_UPLOAD_BEGIN, p).payload[0] == 0);
+  for (size_t off = 0; off < t.size(); off += 256) {
+    std::vector<uint8_t> q = U32(static_cast<uint32_t>(off));
+    q.insert(q.end(), t.begin() + off, t.begin() + std::min(t.size(), off + 256));
+    assert(h.Call(SMA_MSG_UPLOAD_BLOCK, q).payload[0] == 0);
+  }
+  assert(h.Call(SMA_MSG_UPLOAD_END).payload[0] == 0);
+}
+
+uint32_t crc_of(const std::vector<uint8_t>& t) {
+  uint32_t c;
+  std::memcpy(&c, t.data() + t.size() - 4, 4);
+  return c;
+}
+
+SceneDef Scene() { return LoadScene(std::string(SMATWIN_SCENES) + "/bf-crawl.toml"); }
+
+std::vector<uint8_t> Crawl() {
+  return smatwin_test::BuildTable("ABCDEFGHI",
+                                  {smatwin_test::ShiftPattern("BF", "BF", 0.3, "ABCDEFGHI")});
+}
+
+void identify_names_the_twin_board() {
+  TwinBoardOptions o;
+  TwinBoard b(Scene(), o);
+  Host h{b};
+  assert(h.Call(SMA_MSG_CONNECT).payload[0] == 0);
+  Frame id = h.Call(SMA_MSG_IDENTIFY);
+  assert(id.payload[0] == 0);
+  assert(std::string(reinterpret_cast<const char*>(&id.payload[5])) == "smatwin-9");
+  assert(id.payload[21] == 9 && id.payload[31] == 0xFF);  // 9 channels, no table yet
+}
+
+void a_run_drives_the_scheduled_edges_and_moves_the_robot_forward() {
+  TwinBoardOptions o;
+  o.motion_ticks = 100;
+  TwinBoard b(Scene(), o);
+  Host h{b};
+  std::vector<uint8_t> t = Crawl();
+  assert(h.Call(SMA_MSG_CONNECT).payload[0] == 0);
+  Upload(h, t);
+  assert(h.Call(SMA_MSG_TELEMETRY_CFG, {3}).payload[0] == 0);
+  assert(h.Call(SMA_MSG_RUN, {0}).payload[0] == 0);
+  const uint32_t t0 = b.now();
+  while (b.now() < t0 + 30000) {  // 3 s
+    b.Tick();
+    b.Poll();
+    for (Frame& f : h.Drain()) h.other.push_back(f);
+  }
+  std::vector<Edge> seen;
+  std::vector<MotionSample> motion;
+  uint32_t start = 0;
+  for (const Frame& f : h.other) {
+    if (f.type == SMA_MSG_TELEMETRY) {
+      for (int i = 0; i < f.payload[2]; ++i) {
+        const uint8_t* e = &f.payload[3 + 8 * i];
+        uint32_t tick = e[0] | e[1] << 8 | e[2] << 16 | static_cast<uint32_t>(e[3]) << 24;
+        if (e[4] == 1) seen.push_back({tick, e[5], e[6]});
+        if (e[4] == 5 && e[6] == 1) start = tick;
+      }
+    } else if (f.type == kMotionFrame) {
+      MotionSample m;
+      assert(DecodeMotion(f.payload.data(), f.payload.size(), &m));
+      motion.push_back(m);
+    }
+  }
+  sma_table tab{};
+  sma_error err{};
+  assert(sma_table_validate(&tab, t.data(), static_cast<uint32_t>(t.size()), &err) == SMA_OK);
+  std::vector<Edge> want = ScheduleEdges(tab, 0, start, b.now());
+  assert(start > 0 && !seen.empty());
+  assert(CompareEdges(want, seen, b.now(), EndMode::kNatural, 9).match);
+  // Motion: one frame per 100 ticks, in board time; the crawl moves the centre of mass +x.
+  assert(motion.size() >= 299);
+  for (size_t i = 1; i < motion.size(); ++i) assert(motion[i].tick == motion[i - 1].tick + 100);
+  assert(motion.back().com_x - motion.front().com_x > 0.02);
+  assert(motion.back().contacts > 0);
+  bool pulled = false;
+  for (const MotionSample& m : motion) pulled |= m.force[1] > 0.01;  // coil B (channel 1)
+  assert(pulled);
+}
+
+void motion_frames_round_trip() {
+  MotionSample m;
+  m.tick = 123456;
+  m.com_x = -0.012345;
+  m.com_y = 0.0181;
+  m.angle = -3.5;
+  m.contacts = 4;
+  m.force = {0.0, 0.09, 0.15};
+  std::vector<uint8_t> p = EncodeMotion(m);
+  assert(p.size() == 18 + 12);
+  MotionSample d;
+  assert(DecodeMotion(p.data(), p.size(), &d));
+  assert(d.tick == m.tick && d.contacts == 4 && std::abs(d.com_x - m.com_x) < 1e-6);
+  assert(std::abs(d.angle + 3.5) < 1e-6 && std::abs(d.force[2] - 0.15) < 1e-6);
+  assert(!DecodeMotion(p.data(), p.size() - 1, &d));
+}
+
+void a_flash_file_keeps_the_table_across_boots() {
+  const std::string path = "/tmp/smatwin-test-flash.bin";
+  std::remove(path.c_str());
+  TwinBoardOptions o;
+  o.flash = path;
+  std::vector<uint8_t> t = Crawl();
+  {
+    TwinBoard b(Scene(), o);
+    Host h{b};
+    assert(h.Call(SMA_MSG_CONNECT).payload[0] == 0);
+    Upload(h, t);
+  }
+  TwinBoard b(Scene(), o);
+  assert(b.fw().have_table && b.fw().table.crc == crc_of(t));
+}
+
+void the_22_channel_twin_is_smatwin_22() {
+  TwinBoardOptions o;
+  o.channels = 22;
+  TwinBoard b(Scene(), o);
+  assert(std::string(b.board().name) == "smatwin-22" && b.board().channel_count == 22);
+  assert(b.Sample().force.size() == 22);
+}
+
+}  // namespace
+
+int main() {
+  identify_names_the_twin_board();
+  a_run_drives_the_scheduled_edges_and_moves_the_robot_forward();
+  motion_frames_round_trip();
+  a_flash_file_keeps_the_table_across_boots();
+  the_22_channel_twin_is_smatwin_22();
+  std::puts("test_twin_board: 5 passed");
+  return 0;
+}
