@@ -162,6 +162,22 @@ def slope(quick: bool) -> None:
             print(f"| {step:g} | {dur} | {climb} | {r['valid']} | {note} |")
 
 
+def terrain() -> None:
+    print("\n### BF at 0.6 s over a step 30 mm ahead and over rough ground (10 s)\n")
+    print("| terrain | distance mm | COM rise mm | valid |")
+    print("|---|---|---|---|")
+    for h in ("1 mm", "2 mm", "2.5 mm", "3 mm", "4 mm"):
+        r = run(SCENES / "bf-step.toml", *sets(f'terrain.step_height = "{h}"'))
+        print(
+            f"| step {h} | {r['distance_mm']:.1f} | {r['rise_mm']:.2f} | {r['valid']} |"
+        )
+    r = run(SCENES / "bf-rough.toml")
+    print(
+        f"| rough (bf-rough.toml, up to 1.5 mm every 5 mm) | {r['distance_mm']:.1f} | "
+        f"{r['rise_mm']:.2f} | {r['valid']} |"
+    )
+
+
 def long_rest() -> None:
     print("\n### 600 s at rest (no coil driven), implicit Euler 10 ms\n")
     r10 = run(
@@ -211,6 +227,7 @@ def main() -> None:
     bf_readings()
     jump_sweep(a.quick)
     slope(a.quick)
+    terrain()
     long_rest()
 
 

@@ -105,11 +105,37 @@ void test_stick_and_slip_on_20_degrees() {
   std::printf("ok stick-slip\n");
 }
 
+// Step and rough terrains: heights and normals of the piecewise-linear profile.
+void test_step_and_rough_terrain_profiles() {
+  SceneDef sc = ParseScene(
+      "[drive]\ntable = \"x.bin\"\npattern = \"p\"\n[terrain]\nkind = \"step\"\n"
+      "step_x = \"30 mm\"\nstep_height = \"4 mm\"\nstep_width = \"2 mm\"\n",
+      "step.toml");
+  Terrain t;
+  t.Build(sc.terrain);
+  assert(t.At(0.0).h == 0.0 && t.At(0.0).n.y() == 1.0);
+  assert(std::fabs(t.At(0.05).h - 0.004) < 1e-15);
+  TerrainSample face = t.At(0.030);
+  assert(std::fabs(face.h - 0.002) < 1e-12);
+  assert(face.n.x() < -0.8);  // the face looks back toward the approaching ring
+  sc = ParseScene(
+      "[drive]\ntable = \"x.bin\"\npattern = \"p\"\n[terrain]\nkind = \"rough\"\n"
+      "profile = [\"0 mm\", \"1 mm\", \"0 mm\"]\nprofile_x0 = \"0 mm\"\n"
+      "profile_dx = \"10 mm\"\n",
+      "rough.toml");
+  t.Build(sc.terrain);
+  assert(std::fabs(t.At(0.005).h - 0.0005) < 1e-15);
+  assert(std::fabs(t.At(0.015).h - 0.0005) < 1e-15);
+  assert(t.At(0.005).n.x() < 0 && t.At(0.015).n.x() > 0);
+  std::printf("ok terrain profiles\n");
+}
+
 }  // namespace
 
 int main() {
   setvbuf(stdout, nullptr, _IONBF, 0);
   test_normal_force_never_pulls();
   test_stick_and_slip_on_20_degrees();
+  test_step_and_rough_terrain_profiles();
   return 0;
 }
