@@ -37,12 +37,16 @@ static struct {
 } pwm;
 
 static FILE *trace;
+static int trace_dirty; /* edges written since the last flush */
 
 static void set_level(uint8_t c, int level) {
   const uint32_t bit = 1u << c;
   if (((pwm.levels & bit) != 0u) == (level != 0)) return;
   pwm.levels = level ? (pwm.levels | bit) : (pwm.levels & ~bit);
-  if (trace != NULL) fprintf(trace, "%u %u %d\n", (unsigned)posix_tick, (unsigned)c, level);
+  if (trace != NULL) {
+    fprintf(trace, "%u %u %d\n", (unsigned)posix_tick, (unsigned)c, level);
+    trace_dirty = 1;
+  }
 }
 
 void hal_pwm_init(uint8_t channel_count) {
@@ -92,6 +96,12 @@ int posix_trace_open(const char *path) {
   if (trace == NULL) return -1;
   setvbuf(trace, NULL, _IOFBF, 1 << 16);
   return 0;
+}
+
+/* Called when the loop is about to wait: a reader of the file (hil) sees every edge so far. */
+void posix_trace_flush(void) {
+  if (trace != NULL && trace_dirty) fflush(trace);
+  trace_dirty = 0;
 }
 
 void posix_trace_close(void) {

@@ -192,6 +192,7 @@ int main(int argc, char **argv) {
       }
       if (pty != NULL && !fw.running && posix_rx_used() == 0u) {
         struct pollfd p = {posix_pty_fd(), POLLIN, 0};
+        posix_trace_flush();
         poll(&p, 1, 100);
         continue;
       }
@@ -212,6 +213,7 @@ int main(int argc, char **argv) {
       }
       if (posix_rx_used() == 0u && !sma_fw_output_pending(&fw)) {
         struct timespec ts = {0, (long)board->tick_us * 1000L};
+        posix_trace_flush();
         if (pty != NULL) {
           struct pollfd p = {posix_pty_fd(), POLLIN, 0};
           ppoll(&p, 1, &ts, NULL);

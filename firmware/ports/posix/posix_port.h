@@ -14,6 +14,7 @@ extern uint32_t posix_tick;
 int posix_flash_open(const char *path, long power_cut_after_bytes);
 int posix_pty_open(const char *link_path);
 int posix_trace_open(const char *path);
+void posix_trace_flush(void);
 void posix_trace_close(void);
 void posix_set_reset_reason(hal_reset_reason_t r);
 
