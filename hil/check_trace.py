@@ -198,45 +198,71 @@ def reference(
 ) -> Outcome:
     """What the board does from the boundary tick plan[0][0] up to tick `until`.
 
-    plan: (tick, action, arg) in tick order: ("run", pattern) at a period boundary (the
-    board's RUN start event), ("stop", 0) or ("estop", 0) at any tick (all off at once).
-    The guard starts from `state` (default: every coil at rest) and keeps counting idle
-    periods between runs, as the board does.
+    plan: (tick, action, arg): ("run", pattern) at a period boundary (the board's RUN start
+    event); ("stop", 0), ("fault", 0) (e-stop, heartbeat lost: latched) at any tick, all
+    channels off at once; ("clear", 0) clears a latched fault. The guard starts from `state`
+    (default: every coil at rest) and keeps counting idle periods between runs, as the
+    board does.
     """
     t = table if isinstance(table, Table) else parse(table)
     p, n = t.period, t.channels
     st = state if state is not None else rest(t)
     out = Outcome()
     level = [0] * n
-    held = [0] * n
-    held_code = [0] * n
+    fall_at: list[int | None] = [
+        None
+    ] * n  # this period's scheduled fall, not yet reached
+    held, held_code = [0] * n, [0] * n
     pending = sorted(plan, key=lambda x: x[0])
     b = pending[0][0]
     periods: list[list[int]] = []
-    idx, reps, rep, running, pat = 0, 0, 0, False, -1
-    faulted = False
-    while b <= until:
-        # commands that take effect at this boundary (run) or inside the previous period
-        while pending and pending[0][0] <= b:
+    idx, reps, rep, pat = 0, 0, 0, -1
+    running = ending = faulted = False
+
+    def falls_until(x: int) -> None:  # scheduled falls at ticks <= x happen
+        for c in range(n):
+            if fall_at[c] is not None and fall_at[c] <= x:
+                out.edges.append((fall_at[c], c, 0))
+                level[c], fall_at[c] = 0, None
+
+    def all_off(x: int) -> None:  # stop, fault: every high channel falls now
+        falls_until(x)
+        for c in range(n):
+            if level[c]:
+                out.edges.append((x, c, 0))
+            level[c], fall_at[c] = 0, None
+
+    while b <= until or (pending and pending[0][0] <= until):
+        # A run starts at its boundary; a stop or fault in the boundary's own tick comes
+        # after the boundary (the loop runs after the tick), so it is taken at the next one.
+        while pending and (
+            pending[0][0] < b
+            or (pending[0][0] == b and pending[0][1] in ("run", "clear"))
+        ):
             tick, action, arg = pending.pop(0)
             if action == "clear":
                 faulted = False
-                continue
-            if action == "run":
-                if faulted:
-                    continue
-                periods, reps = pattern_periods(t, arg)
-                idx, rep, running, pat = 0, 0, True, arg
+            elif action == "run":
+                if not faulted:
+                    periods, reps = pattern_periods(t, arg)
+                    idx, rep, running, pat = 0, 0, True, arg
             else:
-                if action == "estop":
-                    faulted = True
-                for c in range(n):
-                    if level[c]:
-                        out.edges.append((tick, c, 0))
-                        level[c] = 0
-                if running:
+                all_off(tick)
+                if (
+                    ending and tick >= b
+                ):  # the run ended at this boundary, then the stop
+                    out.run_ends.append((b, pat, 0))
+                    ending = False
+                if running or ending:
                     out.run_ends.append((tick, pat, 1 if action == "stop" else 2))
-                running = False
+                running = ending = False
+                faulted = faulted or action != "stop"
+        if b > until:
+            break  # the stops and faults after the last boundary are in
+        falls_until(b)
+        if ending:
+            out.run_ends.append((b, pat, 0))
+            ending = False
         proposed = [0] * n
         if running:
             proposed = periods[idx]
@@ -244,14 +270,7 @@ def reference(
             if idx == len(periods):
                 idx, rep = 0, rep + 1
                 if reps and rep >= reps:
-                    running = False  # this period still plays; the next is all off
-                    ending = True
-                else:
-                    ending = False
-            else:
-                ending = False
-        else:
-            ending = False
+                    running, ending = False, True  # this period plays; the next is off
         his = [p * d // 1000 for d in proposed]
         codes = [0] * n
         on = 0
@@ -262,50 +281,42 @@ def reference(
                 # the duty check is on the per-mille duty (hi_max -1: always above)
                 hi_max = his[c] if proposed[c] <= k.max_duty else -1
                 codes[c] = breach(st[c], k, p, his[c], hi_max=hi_max)
-        fault = next(
-            (codes[c] for c in range(n) if codes[c] and codes[c] not in HOLDS), 0
-        )
         fch = next((c for c in range(n) if codes[c] and codes[c] not in HOLDS), -1)
+        fault = codes[fch] if fch >= 0 else 0
         if not fault and on > t.max_on:
             fault, fch = E_CHANNELS_ON, -1
         driven = [0 if (fault or codes[c] in HOLDS) else his[c] for c in range(n)]
         for c in range(n):
             advance(st[c], t.coil(c), p, driven[c], hold_thermal=codes[c] == E_THERMAL)
         if fault:
-            for c in range(n):
-                if level[c]:
-                    out.edges.append((b, c, 0))
-                    level[c] = 0
+            all_off(b)
             out.faults.append((b, fault, fch))
             held = [0] * n  # the board ends its holds on a fault without an event
             if running or ending:
                 out.run_ends.append((b, pat, 2))
-            running, faulted = False, True
+            running = ending = False
+            faulted = True
             b += p
             continue
-        now_held = [1 if codes[c] in HOLDS else 0 for c in range(n)]
         for c in range(n):
-            if now_held[c] and not held[c]:
+            now = codes[c] in HOLDS
+            if now and not held[c]:
                 out.holds.append((b, c, codes[c], 1))
-                held_code[c] = codes[c]
-            elif held[c] and not now_held[c]:
+            elif held[c] and not now:
                 out.holds.append((b, c, held_code[c], 0))
-            elif now_held[c]:
+            if now:
                 held_code[c] = codes[c]
-        held = now_held
+            held[c] = 1 if now else 0
         for c in range(n):
             hi = driven[c]
             if (hi > 0) != bool(level[c]):
                 level[c] = 1 if hi > 0 else 0
                 out.edges.append((b, c, level[c]))
             if 0 < hi < p:
-                if b + hi <= until:
-                    out.edges.append((b + hi, c, 0))
-                level[c] = 0
-        if ending:
-            out.run_ends.append((b + p, pat, 0))
+                fall_at[c] = b + hi
         b += p
-    out.edges.sort()
+    falls_until(until)
+    out.edges.sort(key=lambda e: (e[0], e[1]))  # stable: a same-tick rise stays first
     out.state = st
     return out
 
@@ -328,6 +339,9 @@ class Violation:
 def on_ticks(edges: list, channels: int, grid: int, period: int, end: int):
     """Per period from `grid` to `end`: the on-ticks of every channel, and grid errors.
 
+    `edges` in the order the board reported them (within a tick: a rise at a boundary, then
+    a fall if a stop or fault came in that same tick).
+
     A PWM period starts every channel that is on high at its boundary and lets it fall once;
     a rise anywhere else, or a second rise in a period, is off the grid."""
     errors: list[Violation] = []
@@ -336,7 +350,9 @@ def on_ticks(edges: list, channels: int, grid: int, period: int, end: int):
     level = [0] * channels
     since = [0] * channels
     rose_in = [-1] * channels
-    by_tick = sorted(edges)
+    by_tick = sorted(
+        edges, key=lambda e: e[0]
+    )  # stable: the stream's order within a tick
     for tick, c, v in by_tick + [(grid + nper * period, -1, 0)]:
         if c < 0:
             tick_end = tick

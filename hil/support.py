@@ -31,9 +31,10 @@ def walk_table(channels: int, salt: int = 0, repeat: int = 2) -> bytes:
 
 
 def full_on_table(channels: int) -> bytes:
-    """Every channel at duty 1000 (no edges inside a period): pattern "on", until stopped."""
+    """Every channel at duty 1000 (no edges inside a period) for 50 periods, then one
+    period off: pattern 0, until stopped (a coil on in every period is never steady)."""
     return build_table(
-        channels, 100, [(1000, [1000] * channels), (100, [0] * channels)]
+        channels, 100, [(5000, [1000] * channels), (100, [0] * channels)]
     )
 
 
@@ -85,8 +86,8 @@ def reference_of(table: bytes, events, until: int | None = None, state=None):
             plan.append((e.tick, "run", e.channel))
         elif e.kind == pr.EV_RUN and e.a == 0 and e.b == 1:
             plan.append((e.tick, "stop", 0))
-        elif e.kind == pr.EV_FAULT and e.a == 96:
-            plan.append((e.tick, "estop", 0))
+        elif e.kind == pr.EV_FAULT and e.a >= 96:  # e-stop, heartbeat, timing, stall
+            plan.append((e.tick, "fault", 0))
         elif e.kind == pr.EV_FAULT_CLEAR:
             plan.append((e.tick, "clear", 0))
     last = max(e.tick for e in events if e.kind != pr.EV_LOST)

@@ -34,6 +34,7 @@ class BoardData:
     kind: str
     channels: int
     tick_us: int
+    board_name: str
     window: int
     virtual_time: bool
     timing_tolerance_ticks: int

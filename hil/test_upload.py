@@ -17,7 +17,7 @@ def test_identify_reports_the_board_its_data_file_describes(target):
     d = target.data
     assert info["protocol"] == 1
     assert info["channels"] == target.channels
-    assert info["board"] == f"smadrive-{target.channels}"
+    assert info["board"] == d.board_name.format(channels=target.channels)
     assert info["tick_us"] == d.tick_us
     assert info["max_block"] == 256
     assert info["max_table"] == d.max_table
