@@ -69,10 +69,36 @@ def _call(cmd: list[str], timeout: float) -> dict:
     return json.loads(proc.stdout)
 
 
-def run(scene, *, traj: bool = False, timeout: float = 600.0, **kw) -> dict:
+def compile_table(step: str, source=None, out_dir=None) -> Path:
+    """Compile a pattern source (default tools/patterns/circular.toml) at another step interval
+    with the tools' compiler (`smadrive compile --step`); returns the .bin path."""
+    src = Path(source) if source else ROOT / "tools" / "patterns" / "circular.toml"
+    smadrive = Path(os.environ.get("SMADRIVE", ROOT / ".venv" / "bin" / "smadrive"))
+    out = (
+        Path(out_dir or tempfile.mkdtemp(prefix="smatwin-")) / f"{src.stem}-{step}.bin"
+    )
+    cmd = [
+        str(smadrive),
+        "compile",
+        str(src),
+        "-o",
+        str(out),
+        "--step",
+        step.replace(" ", ""),
+    ]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise TwinError((proc.stderr or proc.stdout).strip())
+    return out
+
+
+def run(scene, *, traj: bool = False, step=None, timeout: float = 600.0, **kw) -> dict:
     """Run one scene; keyword arguments as in the CLI (pattern, table, duration="10 s", dt,
-    integrator, fidelity, sets=["coils.slider_limit = \\"62.5 N\\""]). With traj=True the result
+    integrator, fidelity, sets=["coils.slider_limit = \\"62.5 N\\""]). step="0.3 s" compiles
+    the crawl patterns at that step interval first (compile_table). With traj=True the result
     holds "trajectory": a (frames, 1 + 2 * particles) float64 array (t, x0, y0, ...; s and m)."""
+    if step is not None and kw.get("table") is None:
+        kw["table"] = compile_table(step)
     cmd = [str(executable()), "run"] + _args(scene, **kw) + ["--json"]
     if not traj:
         return _call(cmd, timeout)
