@@ -75,7 +75,8 @@ def compile_table(step: str, source=None, out_dir=None) -> Path:
     src = Path(source) if source else ROOT / "tools" / "patterns" / "circular.toml"
     smadrive = Path(os.environ.get("SMADRIVE", ROOT / ".venv" / "bin" / "smadrive"))
     out = (
-        Path(out_dir or tempfile.mkdtemp(prefix="smatwin-")) / f"{src.stem}-{step}.bin"
+        Path(out_dir or tempfile.mkdtemp(prefix="smatwin-"))
+        / f"{src.stem}-{step.replace(' ', '')}.bin"
     )
     cmd = [
         str(smadrive),
