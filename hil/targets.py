@@ -43,6 +43,7 @@ class BoardData:
     can_kill: bool
     can_reset: bool
     flash_cut: bool
+    cut_points: int
     realtime: bool
     max_table: int
     path: Path | None = None
