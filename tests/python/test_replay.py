@@ -28,7 +28,8 @@ def bf(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def posix_trace(bf, tmp_path_factory):
-    """5 s of BF from the real firmware on the posix port, virtual time, as its PWM trace."""
+    """5 s of BF from the real firmware on the posix port, virtual time, as its PWM trace (the
+    run starts at tick 1; the port's exit at tick 50001 drops every output)."""
     if not boards.POSIX_EXE.exists():
         pytest.skip("posix port not built")
     d = tmp_path_factory.mktemp("trace")
@@ -41,7 +42,7 @@ def posix_trace(bf, tmp_path_factory):
             "--install", str(bf),
             "--run", "0",
             "--trace", str(trace),
-            "--exit-after-ticks", "50000",
+            "--exit-after-ticks", "50001",
         ],
         check=True,
         capture_output=True,
@@ -65,12 +66,27 @@ def test_a_posix_trace_matches_the_schedule_and_predicts_forward_motion(bf, posi
     r, out = replay(bf, posix_trace)
     assert r.returncode == 0, r.stderr
     assert out["match"] is True and out["first_mismatch"] is None
-    assert out["format"] == "trace" and out["start_tick"] == 1 and out["end_tick"] == 50000
+    assert out["format"] == "trace" and out["start_tick"] == 1 and out["end_tick"] == 50001
     assert out["edges_seen"] == out["edges_expected"] == out["edges_matched"] > 20
     assert out["valid"] is True and out["distance_mm"] > 50.0
-    assert abs(out["sim_s"] - 5.0) < 0.01
+    assert abs(out["sim_s"] - 5.0) < 1e-9
     for key in ("jump_height_mm", "wall_s", "com_start_mm", "com_end_mm", "warnings"):
         assert key in out
+
+
+@needs_posix
+def test_the_boards_edges_predict_exactly_what_smatwin_run_predicts_from_the_table(bf, posix_trace):
+    r, out = replay(bf, posix_trace)
+    run = subprocess.run(
+        [str(boards.TWIN_EXE), "run", str(boards.ROOT / "sim" / "scenes" / "bf-crawl.toml")]
+        + ["--table", str(bf), "--pattern", "BF", "--duration", "5 s", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    want = json.loads(run.stdout)
+    assert out["distance_mm"] == pytest.approx(want["distance_mm"], abs=1e-6)
+    assert out["com_end_mm"] == pytest.approx(want["com_end_mm"], abs=1e-6)
 
 
 @needs_posix
