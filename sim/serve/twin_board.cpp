@@ -247,15 +247,22 @@ void TwinBoard::Poll() {
 bool TwinBoard::OutputPending() const { return sma_fw_output_pending(&fw_) || !motion_q_.empty(); }
 
 void TwinBoard::Tick() {
-  if (fw_.running && !wiring_fixed_) {
-    // The first run: coil I exists if the scene says so, or ("auto") if this pattern drives
-    // it. The robot has not moved yet, so rebuilding it changes nothing else.
+  if (fw_.running && !was_running_) {
+    // A run begins. At the first one coil I exists if the scene says so, or ("auto") if this
+    // pattern drives it; the robot has not moved yet, so rebuilding it changes nothing else.
+    // Later runs find the robot as it is.
     const std::vector<bool> d = DrivenBy(fw_.run_pattern);
     const std::string& chord = scene_.coils.chord;
     const bool want = chord == "on" || (chord == "auto" && d.size() > 8 && d[8]);
-    if (want != chord_) BuildRobot(d);
+    if (!wiring_fixed_ && want != chord_) BuildRobot(d);
+    if (wiring_fixed_ && want && !chord_)
+      std::fprintf(stderr,
+                   "smatwin serve: pattern %u drives channel 8 (I), but this robot was built "
+                   "without coil I at the first run: restart the twin to have it\n",
+                   static_cast<unsigned>(fw_.run_pattern));
     wiring_fixed_ = true;
   }
+  was_running_ = fw_.running;
   ++tick_;
   sma_fw_tick(&fw_, tick_);
   AfterTick();

@@ -121,6 +121,7 @@ class TwinBoard {
   // robot
   std::unique_ptr<Simulator> sim_;
   bool wiring_fixed_ = false;  // a pattern has driven the robot: its coils are what they are
+  bool was_running_ = false;
   bool chord_ = false;
   uint32_t robot_tick_ = 0;    // the robot has been integrated up to this tick
   uint32_t drive_levels_ = 0;  // channel levels since robot_tick_
