@@ -2,6 +2,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 
@@ -98,6 +99,21 @@ void test_quantity_needs_exactly_one_space_and_a_known_unit() {
   std::printf("ok quantities\n");
 }
 
+// Every shipped scene reads without error (the tables they name are built by sim_tables).
+void test_shipped_scenes_parse() {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(SMATWIN_SCENES)) {
+    if (e.path().extension() != ".toml") continue;
+    SceneDef s = LoadScene(e.path().string());
+    assert(!s.name.empty() && !s.drive.table.empty() && !s.drive.pattern.empty());
+    std::printf("  %s: %s, pattern %s, dt %g s\n", e.path().filename().c_str(), s.name.c_str(),
+                s.drive.pattern.c_str(), s.options.dt);
+    ++n;
+  }
+  assert(n >= 4);
+  std::printf("ok shipped scenes\n");
+}
+
 }  // namespace
 
 int main() {
@@ -107,5 +123,6 @@ int main() {
   test_errors_name_file_line_and_key();
   test_overrides_replace_keys();
   test_quantity_needs_exactly_one_space_and_a_known_unit();
+  test_shipped_scenes_parse();
   return 0;
 }
