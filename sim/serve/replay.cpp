@@ -170,7 +170,11 @@ int ReplayMain(const std::vector<std::string>& args) {
   } else if (rec.has_start) {
     start = rec.start_tick, start_from = "run event";
   } else {
-    std::vector<Edge> probe = ScheduleEdges(table, pat, 0, 1u << 30);
+    // The first edge of the schedule lies within the pattern's first repetition.
+    uint32_t rep = table.pwm_period_ticks;
+    for (int k = 0; k < table.patterns[pat].step_count; ++k)
+      rep += sma_step_duration(&table, static_cast<uint16_t>(table.patterns[pat].first_step + k));
+    std::vector<Edge> probe = ScheduleEdges(table, pat, 0, rep);
     if (rec.edges.empty() || probe.empty())
       throw std::runtime_error(edges_path +
                                ": no edges and no run event: nothing to align; "
