@@ -44,6 +44,12 @@ void Drive::Load(const std::string& path, const std::string& pattern, bool avera
     names_.emplace_back(table_.channel_name[c],
                         strnlen(table_.channel_name[c], SMA_CHANNEL_NAME_LEN));
   const sma_pattern& pat = table_.patterns[pattern_];
+  repeats_ = pat.repeat == 0;
+  min_step_s_ = 1e30;
+  for (int s = 0; s < pat.step_count; ++s)
+    min_step_s_ =
+        std::min(min_step_s_,
+                 tick_s_ * sma_step_duration(&table_, static_cast<uint16_t>(pat.first_step + s)));
   for (int s = 0; s < pat.step_count; ++s)
     for (int c = 0; c < table_.channel_count; ++c)
       if (sma_step_duty(&table_, static_cast<uint16_t>(pat.first_step + s),

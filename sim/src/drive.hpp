@@ -35,6 +35,10 @@ class Drive {
   const std::vector<std::string>& channel_names() const { return names_; }
   const std::vector<bool>& driven() const { return driven_; }
   double period_s() const { return period_s_; }
+  // Shortest step of the loaded pattern (s) and whether it repeats until stopped (a crawl);
+  // 0 and false before Load.
+  double min_step_s() const { return min_step_s_; }
+  bool repeats() const { return repeats_; }
   bool ended() const { return ended_; }
   int periods() const { return periods_; }
   uint32_t table_crc() const { return table_.crc; }
@@ -55,6 +59,8 @@ class Drive {
   int prev_step_ = -1;
   double tick_s_ = 1e-4;
   double period_s_ = 0.01;
+  double min_step_s_ = 0.0;
+  bool repeats_ = false;
   std::vector<std::string> names_;
   std::vector<bool> driven_;
   std::array<DriveInterval, SMA_MAX_CHANNELS + 1> subs_{};

@@ -269,6 +269,10 @@ RunResult Simulator::Finish() {
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - live_.t0).count();
   SampleEnergy();
   for (auto& w : drive_.TakeWarnings()) res.warnings.push_back(w);
+  if (drive_.repeats() && drive_.min_step_s() > 0.0 && drive_.min_step_s() < 0.29)
+    res.warnings.push_back("steps of " + Fmt(drive_.min_step_s()) +
+                           " s: crawls with steps under 0.3 s are chaotic in this model "
+                           "(docs/validation.md); one run is not a result, use smatwin ensemble");
   if (live_.newton_fail)
     res.warnings.push_back("Newton did not converge to options.newton_tol in " +
                            std::to_string(live_.newton_fail) + " of " + std::to_string(res.steps) +

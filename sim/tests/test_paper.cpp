@@ -19,6 +19,7 @@ void test_bf_crawls_forward_near_the_paper_distance() {
   std::printf("  %.1f mm vs the paper's 260 mm (%+.1f %%)\n", r.distance_mm,
               100 * (r.distance_mm / 260.0 - 1));
   assert(r.distance_mm > 200.0 && r.distance_mm < 280.0);
+  assert(!r.chord && r.coils == 8);  // coil I is not built: the crawl never drives it
   std::printf("ok BF 0.6 s\n");
 }
 
