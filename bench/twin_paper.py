@@ -160,6 +160,17 @@ def slope(quick: bool) -> None:
             note = next((w[:70] for w in r["warnings"] if "blow-up" in w), "")
             climb = f"{r['climb_mm']:.0f}" if r["valid"] else "-"
             print(f"| {step:g} | {dur} | {climb} | {r['valid']} | {note} |")
+    print(
+        "\n### How steep a slope the twin climbs: ABE and BF at 0.6 s, 10 s (climb, mm)\n"
+    )
+    print("| slope deg | ABE | BF |")
+    print("|---|---|---|")
+    for deg in (0, 1, 2, 3, 4, 5, 10):
+        cells = []
+        for pat in ("ABE", "BF"):
+            r = run(SLOPE, "--pattern", pat, *sets(f'terrain.slope = "{deg} deg"'))
+            cells.append(f"{r['climb_mm']:.0f}" if r["valid"] else "invalid")
+        print(f"| {deg} | " + " | ".join(cells) + " |")
 
 
 def terrain() -> None:
