@@ -340,6 +340,9 @@ def _start_twin(address: str, opts: dict[str, str]) -> OpenBoard:
     extra = ["--channels", str(channels)] if "channels" in opts else []
     if opts.get("scene"):
         extra += ["--scene", str(Path(opts["scene"]).resolve())]
+    if opts.get("flash"):  # `smatwin serve --flash FILE`: the table survives the twin
+        b.flash = Path(opts["flash"]).resolve()
+        extra += ["--flash", str(b.flash)]
     if _flag(opts, "pty"):
         pty = Path(b.tmpdir.name) / "twin.pty"
         b.proc = subprocess.Popen(
