@@ -128,3 +128,11 @@ def test_motion_frames_need_telemetry_on(bf_table):
         assert s.status()["tick"] - t0 >= 5000, "board time runs while a pattern runs"
         s.stop()
         assert s.link.motion == []
+
+
+def test_twin_flash_option_keeps_the_table_across_twins(tmp_path, bf_table):
+    flash = tmp_path / "flash.bin"
+    with api.connect(f"twin://?flash={flash}") as s:
+        crc = s.flash(bf_table).crc
+    with api.connect(f"twin://?flash={flash}") as s:
+        assert s.info().crc == crc and s.info().board == "smatwin-9"
