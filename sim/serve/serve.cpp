@@ -3,6 +3,7 @@
 
 #include <signal.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
@@ -20,7 +21,7 @@ namespace smatwin {
 const char* kServeUsage =
     "usage: smatwin serve (--pty PATH | --tcp PORT) [--channels 9|22] [--scene SCENE.toml]\n"
     "                     [--flash FILE] [--motion-interval \"10 ms\"] [--trace FILE]\n"
-    "                     [--set 'key = value'] [--exit-after-ticks N]\n"
+    "                     [--set 'key = value'] [--exit-after-ticks N] [--speed X]\n"
     "  the twin as a virtual board (\"smatwin-9\"/\"smatwin-22\") speaking the board protocol;\n"
     "  the scene's robot (default " SMATWIN_DEFAULT_SCENE
     ", its drive table is ignored)\n"
@@ -35,6 +36,7 @@ void OnSignal(int) { g_stop = 1; }
 
 int ServeMain(const std::vector<std::string>& args) {
   std::string pty, scene_path = SMATWIN_DEFAULT_SCENE, motion = "10 ms";
+  double speed = 0;  // board time at most this many times the wall clock (0: unlimited)
   int tcp = -1;
   unsigned long long exit_after = 0;
   std::vector<std::string> sets;
@@ -66,6 +68,12 @@ int ServeMain(const std::vector<std::string>& args) {
       motion = val();
     } else if (f == "--set") {
       sets.push_back(val());
+    } else if (f == "--speed") {
+      std::string v = val();
+      char* end = nullptr;
+      speed = std::strtod(v.c_str(), &end);
+      if (*end != '\0' || !(speed > 0))
+        throw std::runtime_error("serve: --speed: a factor > 0 (1 = real time), not \"" + v + "\"");
     } else if (f == "--exit-after-ticks") {
       exit_after = std::strtoull(val().c_str(), nullptr, 10);
     } else {
@@ -109,6 +117,12 @@ int ServeMain(const std::vector<std::string>& args) {
   // Virtual time, as sma_posix --virtual-time: one tick per pass, except that time stands
   // still while output is pending (nothing is ever dropped) and while the board is idle with
   // nothing received (the host's think time costs no board time).
+  // With --speed, board time is also paced by the wall clock (never more than `speed` ticks'
+  // worth ahead of it), counted from the last moment time stood still.
+  using Clock = std::chrono::steady_clock;
+  const double tick_s = b.board().tick_us * 1e-6;
+  Clock::time_point anchor = Clock::now();
+  uint64_t paced = 0;  // ticks since the anchor
   while (!g_stop) {
     link.Pump(b);
     b.Poll();
@@ -116,11 +130,22 @@ int ServeMain(const std::vector<std::string>& args) {
     if (exit_after != 0 && b.now() >= exit_after) break;
     if (b.OutputPending() || b.TxUsed() > 4096) {
       link.Wait(b.TxUsed() > 4096 ? 50 : 0, true);
+      anchor = Clock::now(), paced = 0;
       continue;
     }
     if (!b.Running() && b.RxUsed() == 0) {
       link.Wait(100, false);
+      anchor = Clock::now(), paced = 0;
       continue;
+    }
+    if (speed > 0) {
+      const double due = std::chrono::duration<double>(Clock::now() - anchor).count() * speed;
+      if ((paced + 1) * tick_s > due) {
+        const double wait_s = ((paced + 1) * tick_s - due) / speed;
+        link.Wait(static_cast<int>(wait_s * 1e3), false);  // wakes early for host input
+        continue;
+      }
+      ++paced;
     }
     b.Tick();
   }
