@@ -136,3 +136,29 @@ def test_twin_flash_option_keeps_the_table_across_twins(tmp_path, bf_table):
         crc = s.flash(bf_table).crc
     with api.connect(f"twin://?flash={flash}") as s:
         assert s.info().crc == crc and s.info().board == "smatwin-9"
+
+
+def test_speed_paces_board_time_by_the_wall_clock(tmp_path, bf_table):
+    """--speed 1: board time never runs ahead of the wall clock (unpaced it runs ~50x)."""
+    pty = tmp_path / "twin.pty"
+    p = subprocess.Popen(
+        [str(boards.TWIN_EXE), "serve", "--pty", str(pty), "--speed", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        assert p.stdout.readline().strip() == "READY"
+        port = serial.serial_for_url(str(pty), timeout=0.05)
+        link = pr.Link(port, timeout=1.0)
+        link.connect()
+        link.upload(bf_table)
+        link.request(pr.RUN, b"\x00")
+        t0, w0 = link.status()["tick"], time.monotonic()
+        time.sleep(0.5)
+        t1, w1 = link.status()["tick"], time.monotonic()
+        assert 0 < (t1 - t0) * 1e-4 <= (w1 - w0) + 0.05
+        port.close()
+    finally:
+        p.terminate()
+        p.wait(timeout=5)
