@@ -196,7 +196,7 @@ def reference(
     until: int,
     state: list[Chan] | None = None,
 ) -> Outcome:
-    """What the board does from the boundary tick plan[0][0] up to tick `until`.
+    """What the board does from the first run's boundary tick up to tick `until`.
 
     plan: (tick, action, arg): ("run", pattern) at a period boundary (the board's RUN start
     event); ("stop", 0), ("fault", 0) (e-stop, heartbeat lost: latched) at any tick, all
@@ -214,7 +214,8 @@ def reference(
     ] * n  # this period's scheduled fall, not yet reached
     held, held_code = [0] * n, [0] * n
     pending = sorted(plan, key=lambda x: x[0])
-    b = pending[0][0]
+    runs = [x[0] for x in pending if x[1] == "run"]
+    b = runs[0] if runs else pending[0][0]  # the grid: the first run's boundary
     periods: list[list[int]] = []
     idx, reps, rep, pat = 0, 0, 0, -1
     running = ending = faulted = False

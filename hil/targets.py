@@ -44,6 +44,7 @@ class BoardData:
     can_reset: bool
     flash_cut: bool
     cut_points: int
+    property_examples: int
     realtime: bool
     max_table: int
     path: Path | None = None
@@ -122,6 +123,14 @@ class Target:
         else:
             self.opened = sb.open_board(self.address)
             self.port = self.opened.port
+
+    def fresh(self) -> None:
+        """Emulated boards: a new board (erased flash, coils at rest), booted."""
+        if self.kind == "serial":
+            raise RuntimeError("a real board cannot be made fresh")
+        self.close()
+        self.flash.unlink(missing_ok=True)
+        self.boot()
 
     def _boot_posix(self, extra: list[str], realtime: bool) -> None:
         self.stop_process()
