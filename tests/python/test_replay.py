@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from board_helpers import CIRCULAR, needs_posix, needs_twin
+from board_helpers import CIRCULAR, needs_posix, needs_qemu, needs_twin
 from smadrive import api, boards
 
 pytestmark = needs_twin
@@ -130,6 +130,19 @@ def test_a_recording_from_the_twin_board_replays_edge_for_edge(bf, tmp_path, fmt
     assert out["start_from"] == "run event" and out["end"] == "cut"  # record stops the run
     assert out["board"] == "smatwin-9"
     assert out["distance_mm"] > 10.0
+
+
+@needs_qemu
+def test_a_recording_from_the_m4_firmware_in_qemu_replays_edge_for_edge(bf, tmp_path):
+    rec = tmp_path / "qemu.jsonl"
+    with api.connect("qemu://?channels=9") as s:
+        s.flash(bf.read_bytes())
+        res = s.record(rec, duration=2.0, pattern="BF")
+    assert res.edges > 4 and res.lost == 0
+    r, out = replay(bf, rec)
+    assert r.returncode == 0, r.stderr
+    assert out["match"] is True and out["board"] == "smadrive-9"
+    assert out["edges_matched"] == out["edges_seen"] == res.edges
 
 
 def test_a_recording_of_another_table_is_refused(bf, tmp_path):
