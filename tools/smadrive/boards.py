@@ -14,7 +14,8 @@ Query options (all optional): `channels` (9 or 22), `flash=PATH` (keep the board
 this file across runs; default a temporary file, a fresh board), `exe=PATH` / `elf=PATH`
 (another binary), posix `virtual_time=1` (board time advances only while there is work,
 deterministic edges) and `trace=PATH` (PWM edge trace), qemu `icount=N` (guest time shift,
-default 4), twin `pty=1` (serve on a pty instead of TCP) and `scene=PATH`.
+default 4), twin `pty=1` (serve on a pty instead of TCP), `scene=PATH` and `speed=X` (board
+time paced at X times the wall clock).
 
 Every spawned process is stopped when the board is closed (also at interpreter exit): SIGTERM,
 then SIGKILL after 3 s; for QEMU an immediate kill, which the firmware sees as a power cut.
@@ -340,6 +341,8 @@ def _start_twin(address: str, opts: dict[str, str]) -> OpenBoard:
     extra = ["--channels", str(channels)] if "channels" in opts else []
     if opts.get("scene"):
         extra += ["--scene", str(Path(opts["scene"]).resolve())]
+    if opts.get("speed"):  # board time at most `speed` x the wall clock (1: like a board)
+        extra += ["--speed", opts["speed"]]
     if opts.get("flash"):  # `smatwin serve --flash FILE`: the table survives the twin
         b.flash = Path(opts["flash"]).resolve()
         extra += ["--flash", str(b.flash)]
