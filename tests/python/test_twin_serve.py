@@ -162,3 +162,14 @@ def test_speed_paces_board_time_by_the_wall_clock(tmp_path, bf_table):
     finally:
         p.terminate()
         p.wait(timeout=5)
+
+
+def test_twin_speed_option_reaches_serve(bf_table):
+    with api.connect("twin://?speed=1") as s:
+        assert "--speed" in s.board.proc.args and "1" in s.board.proc.args
+        s.flash(bf_table)
+        s.run("BF")
+        t0, w0 = s.status()["tick"], time.monotonic()
+        time.sleep(0.3)
+        t1, w1 = s.status()["tick"], time.monotonic()
+        assert (t1 - t0) * 1e-4 <= (w1 - w0) + 0.05
