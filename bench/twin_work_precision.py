@@ -1,8 +1,9 @@
 """Work-precision of the twin: error against a converged reference and wall time, for every
 integrator and step size and for every fidelity level, on the 10 s BF crawl (bf-crawl.toml)
-and the Fig. 8 jump scene. Prints markdown tables (copied into docs/validation.md).
+and the Fig. 8 jump scene. Prints markdown tables (copied into docs/validation.md); --plot FILE.png also draws the
+crawl's error against wall time.
 
-    .venv/bin/python bench/twin_work_precision.py [--quick]
+    .venv/bin/python bench/twin_work_precision.py [--quick] [--plot FILE.png]
 """
 
 from __future__ import annotations
@@ -25,6 +26,36 @@ def row(label: str, r: dict, ref: float, key: str) -> str:
         f"| {label} | {r[key]:.2f} | {err:+.3f} | {r['wall_s']:.3f} ({rt:.0f}x) | "
         f"{r['steps']} | {note} |"
     )
+
+
+POINTS: list[
+    tuple[str, str, float, float]
+] = []  # (integrator, dt, relative error, wall s)
+
+
+def plot(path: str) -> None:
+    """Work-precision plot of the crawl: relative distance error against wall time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for integ in sorted({p[0] for p in POINTS}):
+        pts = [p for p in POINTS if p[0] == integ]
+        ax.loglog(
+            [p[3] for p in pts], [max(p[2], 1e-6) for p in pts], "o-", label=integ
+        )
+        for p in pts:
+            ax.annotate(p[1], (p[3], max(p[2], 1e-6)), fontsize=7)
+    ax.axhline(0.01, color="grey", lw=0.5)
+    ax.axvline(0.1, color="grey", lw=0.5)
+    ax.set_xlabel("wall time of the 10 s BF crawl, s")
+    ax.set_ylabel("relative distance error")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"\n(plot written to {path})")
 
 
 def header(metric: str) -> list[str]:
@@ -63,6 +94,8 @@ def crawl(quick: bool) -> None:
             dt,
         )
         lines.append(row(f"{integ} {dt}", r, d0, "distance_mm"))
+        if r["valid"]:
+            POINTS.append((integ, dt, abs(r["distance_mm"] - d0) / d0, r["wall_s"]))
     print("\n".join(lines))
 
     print("\n### Fidelity levels on the same crawl (implicit Euler, dt 5 ms)\n")
@@ -159,9 +192,12 @@ def main() -> None:
     ap.add_argument(
         "--quick", action="store_true", help="fewer explicit runs, no repeats"
     )
+    ap.add_argument("--plot", metavar="FILE.png", help="also write the crawl's plot")
     a = ap.parse_args()
     need_build()
     crawl(a.quick)
+    if a.plot:
+        plot(a.plot)
     pwm(a.quick)
     jump(a.quick)
 
