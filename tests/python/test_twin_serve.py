@@ -76,7 +76,8 @@ def test_bf_over_tcp_sends_scheduled_edges_and_motion_that_moves_forward(bf_tabl
     assert 10.0 < m[-1].com_y_mm < 25.0, "the ring stays on the ground"
     assert all(x.contacts > 0 for x in m)
     assert max(x.force_mN[1] for x in m) > 10.0, "coil B pulls"
-    assert max(x.force_mN[0] for x in m[: len(m) // 10]) == 0.0, "coil A is not driven at first"
+    first_step = [x for x in m if x.tick < start + 6000]  # BF's first 0.6 s step: B and F
+    assert first_step and max(x.force_mN[0] for x in first_step) == 0.0, "coil A is not driven"
 
 
 def test_serve_on_a_pty_with_a_flash_file_keeps_the_table(tmp_path, bf_table):
