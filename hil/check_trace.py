@@ -454,8 +454,9 @@ def read_pin_trace(path: str) -> list[tuple[int, int, int]]:
 
 
 def main() -> int:
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    import smaproto
+    here = os.path.dirname(os.path.abspath(__file__))
+    sys.path.insert(0, os.path.join(here, "..", "tools"))
+    from smadrive.protocol import build_table  # standard library only
 
     exe, work = sys.argv[1], sys.argv[2]
     os.makedirs(work, exist_ok=True)
@@ -468,7 +469,7 @@ def main() -> int:
                 for c in range(channels)
             ]
             steps.append((100 * (k + 2), duty))
-        table = smaproto.build_table(channels, 100, steps, [("S", 0, 3, 2)])
+        table = build_table(channels, 100, steps, [("S", 0, 3, 2)])
         tpath = os.path.join(work, f"t{channels}.bin")
         with open(tpath, "wb") as f:
             f.write(table)

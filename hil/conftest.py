@@ -5,8 +5,7 @@
     pytest hil --board twin             the twin's virtual board (smatwin serve)
     pytest hil --board /dev/ttyACM0     a real board (data: hil/boards/bench.toml)
 
-`target` (hil/targets.py) is what the suite's tests use; `board` and `link` (hil/smaproto.py)
-are the first smoke tests' fixtures, kept for test_posix_*.py and test_qemu_smoke.py.
+`target` (hil/targets.py) is what every test uses: the board booted on a fresh flash.
 Markers (pytest.ini): quick, destructive (needs a power cut), hardware (real boards only),
 slow (only with --run-slow). See docs/hil.md.
 """
@@ -16,14 +15,12 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-import smaproto
 import targets
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -134,11 +131,13 @@ def target(request, bdata, tmp_path):
     t.close()
 
 
-# ---- the first smoke tests' fixtures (test_posix_*.py, test_qemu_smoke.py) ----
+# ---- for hil/qemu_board.py and test_qemu_smoke.py (the ports engineer's QEMU smoke tests) ----
 
 
 @dataclass
 class Board:
+    """What qemu_board.start_qemu returns (its factory registers itself in BOARDS)."""
+
     name: str
     url: str
     channels: int
@@ -147,69 +146,7 @@ class Board:
     flash: Path | None = None
 
 
-def start_posix(request, tmp_path: Path, channels: int, extra: list[str] = ()) -> Board:
-    exe = Path(request.config.getoption("--sma-posix"))
-    if not exe.exists():
-        pytest.skip(
-            f"posix port not built: {exe} missing (cmake --build --preset host)"
-        )
-    pty = tmp_path / "sma.pty"
-    flash = tmp_path / "flash.bin"
-    cmd = [
-        str(exe),
-        "--pty",
-        str(pty),
-        "--flash",
-        str(flash),
-        "--channels",
-        str(channels),
-    ]
-    cmd += ["--virtual-time", *extra]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-    line = proc.stdout.readline()
-    if line.strip() != "READY":
-        proc.kill()
-        raise RuntimeError(f"sma_posix did not start: {line!r} {proc.stderr.read()}")
-    for _ in range(100):
-        if pty.exists():
-            break
-        time.sleep(0.01)
-    return Board("posix", str(pty), channels, True, proc, flash)
-
-
-def stop_board(b: Board) -> None:
-    if b.proc is not None and b.proc.poll() is None:
-        b.proc.terminate()
-        try:
-            b.proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            b.proc.kill()
-
-
-BOARDS = {"posix": start_posix}
-
-
-@pytest.fixture
-def board(request, tmp_path):
-    name = request.config.getoption("--board")
-    if name not in BOARDS:
-        pytest.skip(f"the smoke tests know boards {', '.join(BOARDS)}, not {name}")
-    b = BOARDS[name](request, tmp_path, int(request.config.getoption("--channels")))
-    yield b
-    stop_board(b)
-
-
-@pytest.fixture
-def link(board):
-    serial = pytest.importorskip("serial")
-    port = serial.serial_for_url(board.url, baudrate=115200, timeout=0.02)
-    port.reset_input_buffer()
-    lk = smaproto.Link(port)
-    lk.connect()
-    yield lk
-    port.close()
+BOARDS: dict = {}
 
 
 @pytest.fixture

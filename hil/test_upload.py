@@ -187,3 +187,15 @@ def _session(target, link) -> api.Session:
     s = api.Session(View())
     s.link = link  # same sequence numbers as the test's link
     return s
+
+
+@pytest.mark.quick
+def test_garbage_on_the_line_is_refused_and_changes_nothing(target):
+    link = target.link()
+    before = link.identify()
+    link.send(bytes(range(1, 200)) + b"\x00")  # noise, then a delimiter
+    link.send(b"\x05\x02\x00\x00\x00\x00")  # a frame with a bad CRC
+    link.poll(0.2)
+    assert link.identify() == before
+    st = link.status()
+    assert st["state"] == "idle" and st["levels"] == 0 and not st["uploading"]
