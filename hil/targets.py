@@ -41,7 +41,6 @@ class BoardData:
     estop_latency_ticks: int
     heartbeat_slack_ticks: int
     can_kill: bool
-    can_reset: bool
     flash_cut: bool
     cut_points: int
     property_examples: int
@@ -117,7 +116,10 @@ class Target:
             self.port = self.opened.port
             self.proc = self.opened.proc
         elif self.kind == "twin":
-            self.opened = sb.open_board(f"twin://?channels={self.channels}")
+            # its flash in a file mapped shared: a killed twin keeps what it wrote
+            self.opened = sb.open_board(
+                f"twin://?channels={self.channels}&flash={self.flash}"
+            )
             self.port = self.opened.port
             self.proc = self.opened.proc
         else:
