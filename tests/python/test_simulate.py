@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from board_helpers import CIRCULAR, cli, needs_twin
+from board_helpers import CIRCULAR, cli, needs_posix, needs_twin
 from smadrive.errors import ExitCode
 
 pytestmark = needs_twin
@@ -80,3 +80,29 @@ def test_ensemble_reports_the_mean_and_its_spread():
 def test_ensemble_and_plot_do_not_combine():
     r = cli("simulate", CIRCULAR, "--pattern", "BF", "--ensemble", "3", "--plot")
     assert r.exit_code == ExitCode.USAGE
+
+
+@needs_posix
+def test_replay_of_a_board_recording_matches_and_a_tampered_one_is_caught(tmp_path):
+    from smadrive import api
+    from smadrive.simulate import replay, table_for
+
+    data = table_for(CIRCULAR, "BF")
+    rec = tmp_path / "bf.jsonl"
+    with api.connect("posix://?virtual_time=1") as s:
+        s.flash(data)
+        s.record(rec, 2.0, pattern="BF")
+    r = replay(data, "BF", rec)
+    assert r["match"] is True and r["first_mismatch"] is None
+    assert r["edges_matched"] == r["edges_seen"] > 0
+    assert r["distance_mm"] > 5  # the recorded edges crawl the ring forward
+    # move one recorded edge a tick later: the replay must name it as the first difference
+    lines = rec.read_text().splitlines()
+    i = next(k for k, ln in enumerate(lines) if json.loads(ln).get("kind") == "edge")
+    ev = json.loads(lines[i])
+    ev["tick"] += 1
+    lines[i] = json.dumps(ev)
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("\n".join(lines) + "\n")
+    r = replay(data, "BF", bad)
+    assert r["match"] is False and r["first_mismatch"] is not None

@@ -111,6 +111,37 @@ def run_twin(
         raise SimulationError(f"the twin printed no JSON result: {r.stdout[:200]!r}") from None
 
 
+def replay(
+    table: bytes,
+    pattern: str,
+    edges: str | Path,
+    scene: str | Path | None = None,
+    timeout: float = 600.0,
+) -> dict:
+    """`smatwin replay`: the edges recorded from a board (`smadrive record` output or an
+    sma_posix --trace) checked edge for edge against the table's schedule, and the motion they
+    cause predicted. The twin's JSON object: `match`, `edges_matched`, `first_mismatch`
+    (None when every edge matches), `distance_mm`, `sim_s`, ... (docs/twin-serve.md)."""
+    exe = twin_exe()
+    scene = Path(scene or DEFAULT_SCENE)
+    with tempfile.TemporaryDirectory(prefix="smadrive-replay-") as tmp:
+        tpath = Path(tmp) / "table.bin"
+        tpath.write_bytes(table)
+        cmd = [str(exe), "replay", "--table", str(tpath), "--pattern", pattern]
+        cmd += ["--edges", str(edges), "--scene", str(scene), "--json"]
+        try:
+            r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise SimulationError(f"the replay ran longer than {timeout:g} s") from None
+    if r.returncode not in (0, 3):  # 3: an edge differs, reported in the JSON
+        last = (r.stderr.strip().splitlines() or [f"exit status {r.returncode}"])[-1]
+        raise SimulationError(f"the twin's replay failed: {last}", "see docs/twin-serve.md")
+    try:
+        return json.loads(r.stdout.strip().splitlines()[-1])
+    except (json.JSONDecodeError, IndexError):
+        raise SimulationError(f"the replay printed no JSON result: {r.stdout[:200]!r}") from None
+
+
 def simulate(
     path: str | Path,
     pattern: str,

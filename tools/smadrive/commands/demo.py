@@ -67,7 +67,7 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
     from smadrive.commands import show as show_cmd
     from smadrive.commands.common import parse_step
     from smadrive.plot import timing_diagram
-    from smadrive.simulate import simulate, twin_supports
+    from smadrive.simulate import replay, simulate
     from smadrive.table import decode
 
     if source is None:
@@ -141,16 +141,18 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
     )
 
     dur = parse_step(duration)
-    if twin_supports("replay"):
-        say("twin: replay the recorded edges")
-        click.echo("the twin lists a replay command, but its interface is not wired here yet;")
-        click.echo("running the same table and pattern in the twin instead (replay pending)")
-    else:
-        say(f"twin: smadrive simulate {table_bin} --pattern {pattern} --duration {duration}")
+    say(f"twin: smatwin replay of the {rr.edges} recorded edges")
+    rep = replay(data, pattern, rec)
+    (out / f"{stem}-{pattern}-replay.json").write_text(json.dumps(rep) + "\n")
+    if rep.get("match"):
         click.echo(
-            "replay of recorded edges is pending (the twin has no replay command yet): "
-            "simulating the same table and pattern instead"
+            f"the twin's schedule of the same table matches all {rep['edges_matched']} "
+            f"recorded edges; the motion they cause: {rep['distance_mm']:.1f} mm in "
+            f"{rep['sim_s']:.2f} s"
         )
+    else:
+        click.echo(f"the recorded edges differ from the twin's schedule: {rep['first_mismatch']}")
+    say(f"twin: smadrive simulate {table_bin} --pattern {pattern} --duration {duration}")
     res = simulate(  # the very table that was flashed
         str(table_bin),
         pattern,
@@ -163,6 +165,11 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
         click.echo(f"twin warning: {w}")
 
     say("result")
+    if rep.get("match"):
+        click.echo(
+            f"replayed: the board's own edges move the robot {rep['distance_mm']:.1f} mm in "
+            f"{rep['sim_s']:.2f} s of board time"
+        )
     click.echo(
         f"predicted: {pattern} crawls {res['distance_mm']:.1f} mm in {res['sim_s']:g} s "
         f"(jump height {res['jump_height_mm']:.1f} mm; twin {res['wall_s']:.2f} s)"
@@ -170,6 +177,7 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
     click.echo(f"timing diagram:          {timing}")
     click.echo(f"schedule vs board edges: {overlay}")
     click.echo(f"recorded edges:          {rec}")
+    click.echo(f"replay (JSON):           {out / f'{stem}-{pattern}-replay.json'}")
     click.echo(f"trajectory:              {res['plots']['trajectory']}")
     click.echo(f"ring animation:          {res['plots']['ring']}")
     click.echo(f"prediction (JSON):       {out / f'{stem}-{pattern}-prediction.json'}")
