@@ -26,8 +26,9 @@ def posix(target):
 @pytest.mark.destructive
 @pytest.mark.parametrize("part", ["erase-start", "erase", "table", "header", "marker"])
 def test_a_cut_during_upload_leaves_the_previous_table_active(posix, part):
-    old = su.walk_table(9)
-    new = su.build_table(9, 100, [(200, [500] * 9), (100, [0] * 9)])
+    n = posix.channels
+    old = su.walk_table(n)
+    new = su.build_table(n, 100, [(200, [500] * n), (100, [0] * n)])
     padded = (len(new) + 3) // 4 * 4
     cut = {
         "erase-start": 0,
@@ -53,7 +54,7 @@ def test_a_cut_during_upload_leaves_the_previous_table_active(posix, part):
 
 @pytest.mark.destructive
 def test_sigkill_mid_upload_leaves_the_previous_table_active(posix):
-    old, new = su.walk_table(9), su.walk_table(9, salt=1)
+    old, new = su.walk_table(posix.channels), su.walk_table(posix.channels, salt=1)
     link = posix.link()
     link.upload(old)
     f = link.request(pr.UPLOAD_BEGIN, struct.pack("<II", len(new), su.crc_of(new)), 5)

@@ -13,7 +13,7 @@ def test_a_hung_loop_is_reset_and_boots_with_the_watchdog_fault(target):
         pytest.skip("the hang is simulated by the posix port only")
     target.boot(extra=["--hang-after-ticks", "500"])
     link = target.link()
-    link.upload(su.walk_table(9))
+    link.upload(su.walk_table(target.channels))
     link.run("loop")  # time runs while running: the loop hangs at tick 500
     assert target.wait_exit(10) == 70, "the watchdog did not reset the hung loop"
     assert "watchdog reset: all channels off" in target.stderr_text()
