@@ -89,7 +89,7 @@ struct OptionsDef {
   int newton_freeze = 6;      // from this iteration on, non-smooth branches are frozen
   bool exact_hessian = true;  // false: Gauss-Newton bending, tension-only geometric stiffness
   int newton_refactor = 0;    // refactorise every N iterations (0: only when a branch changes)
-  int newton_split = 3;       // halve a step where Newton fails, at most this deep
+  int newton_split = 2;       // halve a step where Newton fails, at most this deep
   Fidelity fidelity = Fidelity::kFull;
   double gravity = 9.81;  // m/s^2, along -y
   bool friction = true;

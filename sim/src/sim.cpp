@@ -309,6 +309,9 @@ RunResult Simulator::Finish() {
     res.coil_tension_end.push_back(
         CoilSegment(m.cp, sg, x, xdot, s.xd[c.seg0], s.force[&c - &m.coils[0]]).tension);
     res.coil_len_natural.push_back(c.length);
+    if (len < 0.05 * c.length)
+      res.warnings.push_back(std::string("coil ") + c.label + " collapsed to " + Fmt(1e3 * len) +
+                             " mm of " + Fmt(1e3 * c.length) + " mm (nothing bounds it)");
   }
   if (!res.valid) {
     res.warnings.push_back("metrics are not results: the run was stopped by numerical trouble");

@@ -90,16 +90,18 @@ void test_contraction_stop_bounds_the_coil_length() {
     shortest = std::min(shortest, r.coil_len_end[c] / r.coil_len_natural[c]);
   std::printf("  shortest coil %.3f of natural (stop at 0.5 of natural at zero load)\n", shortest);
   assert(shortest > 0.45);
-  RunResult par = Run(Scene(
-      "test-misc.bin", "all_on_8",
-      {"drive.duration = \"2 s\"", "coils.f_max = \"600 mN\"", "coils.d_on = \"600 mN/s\"",
-       "coils.d_off = \"600 mN/s\"", "coils.active = \"parallel\"", "options.dt = \"1 ms\""}));
+  RunResult par = Run(
+      Scene("test-misc.bin", "all_on_8",
+            {"drive.duration = \"2 s\"", "coils.f_max = \"600 mN\"", "coils.d_on = \"600 mN/s\"",
+             "coils.d_off = \"600 mN/s\"", "coils.active = \"parallel\"", "options.dt = \"1 ms\"",
+             "options.newton_split = 0"}));
   double par_short = 1e9;
   for (size_t c = 0; c < par.coil_len_end.size(); ++c)
     par_short = std::min(par_short, par.coil_len_end[c] / par.coil_len_natural[c]);
   std::printf("  parallel reading: shortest coil %.3f of natural (valid=%d)\n", par_short,
               par.valid);
   assert(!par.valid || par_short < shortest);
+  assert(!par.valid || par_short > 0.05 || HasWarning(par, "collapsed"));
   std::printf("ok contraction stop\n");
 }
 
