@@ -53,6 +53,8 @@ def _breaking(limit: str, n: int) -> tuple[bytes, int, tuple]:
         coil = CoilType(gain=1000, limit=500, cool_q16=6554)
         steps = [(P, _z(n)), (P, _one(n, 6))]
         return build_table(n, P, steps, coil=coil), 25, (0, 1, 6, 1)
+    if limit == "not-steady":  # on in every period: its on-run never repeats (4.3)
+        return build_table(n, P, [(P, _one(n, 0, 500))]), 27, (0, 0, -1, 4194304)
     if limit == "coil-limit":  # max_duty 0 is not a coil limit
         return build_table(n, P, [(P, _z(n))], coil=CoilType(max_duty=0)), 14, None
     if limit == "tick":  # a 50 us tick: valid table, but the board runs at 100 us only
@@ -71,12 +73,19 @@ LIMITS = [
     "thermal",
     "coil-limit",
     "tick",
+    "not-steady",
 ]
 
 
 @pytest.mark.parametrize("limit", LIMITS)
 def test_a_table_breaking_a_limit_is_refused_with_its_code_and_location(target, limit):
     n = target.channels
+    if limit == "not-steady" and target.kind not in ("posix", "twin"):
+        # 2^22 periods of run check: 0.5 s on the host, 52 s on the M4 under QEMU (beyond the
+        # host's 10 s UPLOAD_END timeout; docs/firmware.md known limits)
+        pytest.skip(
+            f"{target.data.name}: the full 2^22-period run check is too slow here"
+        )
     old = su.walk_table(n, salt=9)
     link = target.link()
     link.upload(old)
@@ -86,7 +95,11 @@ def test_a_table_breaking_a_limit_is_refused_with_its_code_and_location(target, 
     assert len(err.detail) == 5
     if where is not None:
         assert err.detail[1:] == where, f"{limit}: board located it at {err.detail}"
-    if code != 7:  # the tick is the board's business; the rest is the table contract's
+    if code == 27:
+        pass  # the tools' Python run check needs ~12 s for 2^22 periods: location as stated
+    elif (
+        code != 7
+    ):  # the tick is the board's business; the rest is the table contract's
         with pytest.raises(tt.TableError) as py:
             tt.validate(table)
             from smadrive.limits import run_check_table
