@@ -6,7 +6,7 @@
 
 namespace smatwin {
 
-void Ldl::Analyze(const Csc& a) {
+void Ldl::Analyze(const Csc &a) {
   n_ = a.n;
   Eigen::SparseMatrix<double, Eigen::ColMajor, int> m(n_, n_);
   std::vector<Eigen::Triplet<double, int>> trip;
@@ -49,53 +49,69 @@ void Ldl::Analyze(const Csc& a) {
   work_.assign(n_, 0.0);
 }
 
-bool Ldl::Factor(const Csc& a) {
-  for (int k = 0; k < n_; ++k) {
-    y_[k] = 0.0;
-    int top = n_;
-    flag_[k] = k;
-    lnz_[k] = 0;
-    int kk = perm_[k];
-    for (int p = a.p[kk]; p < a.p[kk + 1]; ++p) {
-      int i = pinv_[a.i[p]];
+bool Ldl::Factor(const Csc &a) {
+  // Raw pointers: no aliasing through the vectors' bookkeeping in the hot loops.
+  const int n = n_;
+  const int *ap = a.p.data(), *ai = a.i.data(), *perm = perm_.data(), *pinv = pinv_.data();
+  const int *lp = lp_.data(), *parent = parent_.data();
+  const double *ax = a.x.data();
+  int *flag = flag_.data(), *lnz = lnz_.data(), *pattern = pattern_.data(), *li = li_.data();
+  double *y = y_.data(), *lx = lx_.data(), *d = d_.data();
+  for (int k = 0; k < n; ++k) {
+    y[k] = 0.0;
+    int top = n;
+    flag[k] = k;
+    lnz[k] = 0;
+    const int kk = perm[k];
+    for (int p = ap[kk]; p < ap[kk + 1]; ++p) {
+      int i = pinv[ai[p]];
       if (i <= k) {
-        y_[i] += a.x[p];
+        y[i] += ax[p];
         int len = 0;
-        for (; flag_[i] != k; i = parent_[i]) {
-          pattern_[len++] = i;
-          flag_[i] = k;
+        for (; flag[i] != k; i = parent[i]) {
+          pattern[len++] = i;
+          flag[i] = k;
         }
-        while (len > 0) pattern_[--top] = pattern_[--len];
+        while (len > 0) pattern[--top] = pattern[--len];
       }
     }
-    d_[k] = y_[k];
-    y_[k] = 0.0;
-    for (; top < n_; ++top) {
-      int i = pattern_[top];
-      double yi = y_[i];
-      y_[i] = 0.0;
-      int p2 = lp_[i] + lnz_[i];
-      for (int p = lp_[i]; p < p2; ++p) y_[li_[p]] -= lx_[p] * yi;
-      double l_ki = yi / d_[i];
-      d_[k] -= l_ki * yi;
-      li_[p2] = k;
-      lx_[p2] = l_ki;
-      lnz_[i]++;
+    double dk = y[k];
+    y[k] = 0.0;
+    for (; top < n; ++top) {
+      const int i = pattern[top];
+      const double yi = y[i];
+      y[i] = 0.0;
+      const int p2 = lp[i] + lnz[i];
+      for (int p = lp[i]; p < p2; ++p) y[li[p]] -= lx[p] * yi;
+      const double l_ki = yi / d[i];
+      dk -= l_ki * yi;
+      li[p2] = k;
+      lx[p2] = l_ki;
+      lnz[i]++;
     }
-    if (d_[k] == 0.0 || !(d_[k] == d_[k])) return false;
+    d[k] = dk;
+    if (dk == 0.0 || !(dk == dk)) return false;
   }
   return true;
 }
 
-void Ldl::Solve(double* x) const {
-  double* w = work_.data();
-  for (int k = 0; k < n_; ++k) w[k] = x[perm_[k]];
-  for (int j = 0; j < n_; ++j)
-    for (int p = lp_[j]; p < lp_[j + 1]; ++p) w[li_[p]] -= lx_[p] * w[j];
-  for (int j = 0; j < n_; ++j) w[j] /= d_[j];
-  for (int j = n_ - 1; j >= 0; --j)
-    for (int p = lp_[j]; p < lp_[j + 1]; ++p) w[j] -= lx_[p] * w[li_[p]];
-  for (int k = 0; k < n_; ++k) x[perm_[k]] = w[k];
+void Ldl::Solve(double *x) const {
+  const int n = n_;
+  const int *lp = lp_.data(), *li = li_.data(), *perm = perm_.data();
+  const double *lx = lx_.data(), *d = d_.data();
+  double *w = work_.data();
+  for (int k = 0; k < n; ++k) w[k] = x[perm[k]];
+  for (int j = 0; j < n; ++j) {
+    const double wj = w[j];
+    for (int p = lp[j]; p < lp[j + 1]; ++p) w[li[p]] -= lx[p] * wj;
+  }
+  for (int j = 0; j < n; ++j) w[j] /= d[j];
+  for (int j = n - 1; j >= 0; --j) {
+    double wj = w[j];
+    for (int p = lp[j]; p < lp[j + 1]; ++p) wj -= lx[p] * w[li[p]];
+    w[j] = wj;
+  }
+  for (int k = 0; k < n; ++k) x[perm[k]] = w[k];
 }
 
 }  // namespace smatwin
