@@ -10,7 +10,7 @@ import support as su
 from noisy_link import NoisyLink
 from smadrive import api
 from smadrive import protocol as pr
-from smadrive.errors import LinkLostError
+from smadrive.errors import ExitCode, LinkLostError
 
 RATE = 0.01
 
@@ -120,7 +120,7 @@ def test_a_line_dead_mid_upload_leaves_the_old_table(target, where):
         with pytest.raises(LinkLostError) as e:
             session.flash(new)
         assert "old table" in str(e.value) and "flash again" in e.value.hint
-        assert e.value.code == LinkLostError("x").code
+        assert e.value.code == ExitCode.LINK_LOST
     finally:
         info = clean_identify(target, proxy)
     assert info["crc"] == su.crc_of(old) and info["slots"][info["active_slot"]]["valid"]

@@ -8,7 +8,7 @@ import pytest
 import support as su
 from smadrive import api
 from smadrive import protocol as pr
-from smadrive.errors import BoardFaultError, ChannelMismatchError
+from smadrive.errors import BoardFaultError, ChannelMismatchError, ExitCode, Interrupted
 
 
 @pytest.mark.quick
@@ -137,8 +137,35 @@ def test_a_22_channel_table_on_a_9_channel_board_is_refused_keeping_the_old(targ
     assert f"{other}-channel table" in str(
         e.value
     ) and f"({target.channels} channels)" in str(e.value)
+    assert e.value.code == ExitCode.BOARD_MISMATCH
     assert link.bytes_sent - sent < 64
     assert link.identify()["crc"] == su.crc_of(old)
+
+
+def test_ctrl_c_during_flashing_leaves_the_old_table_and_says_so(target):
+    n = target.channels
+    old = su.walk_table(n, salt=14)
+    new = su.build_table(n, 100, [(100, [(37 * k + c) % 900 + 50 for c in range(n)])
+                                  for k in range(40)] + [(100, [0] * n)])  # fmt: skip
+    link = target.link()
+    link.upload(old)
+    session = _session(target, link)
+
+    def interrupt(done, total):
+        if done >= 512:
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as e:
+        session.flash(new, progress=interrupt)
+    assert e.value.code == ExitCode.INTERRUPTED
+    assert (
+        f"old table 0x{su.crc_of(old):08X}" in str(e.value)
+        and "flash again" in e.value.hint
+    )
+    link = target.link()
+    assert link.identify()["crc"] == su.crc_of(old)
+    res = _session(target, link).flash(new)  # and the next flash goes through
+    assert not res.skipped and link.identify()["crc"] == su.crc_of(new)
 
 
 def test_a_board_in_fault_refuses_to_run_until_cleared(target):
@@ -150,6 +177,7 @@ def test_a_board_in_fault_refuses_to_run_until_cleared(target):
     with pytest.raises(BoardFaultError) as e:
         link.run("loop")
     assert "fault latched" in str(e.value) and "clear" in e.value.hint
+    assert e.value.code == ExitCode.BOARD_FAULT
     assert link.status()["state"] == "fault"
     assert link.clear_fault()
     assert not link.clear_fault()  # nothing latched any more
