@@ -1,7 +1,10 @@
-"""Every coil limit: a table that breaks it is refused at upload (code and location), and the
-run-time guard holds a coil that two patterns run back to back would overdrive."""
+"""Every coil limit: a table that breaks it is refused at upload (code and location), the
+run-time guard holds a coil that two patterns run back to back would overdrive, and faults
+one that a pattern replacement keeps on too long."""
 
 from __future__ import annotations
+
+import time
 
 import check_trace as ct
 import pytest
@@ -183,3 +186,52 @@ def test_without_the_guard_the_same_edges_would_break_the_limit():
     ]
     bad = ct.check_limits(t, unguarded, 1, 1 + 43 * P)
     assert bad and bad[0].limit == "cooldown" and bad[0].channel == 0
+
+
+def test_a_coil_kept_on_across_a_pattern_replacement_faults_on_time(target):
+    """RUN B while A holds coil 0 on: B replaces A at a boundary with no off period between,
+    so coil 0's on-run continues past max_on: the guard faults E_ON_TIME (pattern-table.md
+    4.4), every channel off. Each pattern alone is accepted (its on-run ends in time)."""
+    n, p, length = (
+        target.channels,
+        10,
+        500,
+    )  # 10-tick periods: 500 periods = 0.5 s board
+    on, z = _one(n), _z(n)
+    coil = CoilType(max_on=(length + 100) * p)
+    table = build_table(
+        n, p, [(length * p, on), (p, z)], [("A", 0, 2, 0), ("B", 0, 2, 0)], coil=coil
+    )
+    link = target.link()
+    link.upload(table)
+    link.telemetry(pr.EDGES | pr.EVENTS)
+    for _attempt in range(5):
+        link.events.clear()
+        link.run("A")
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:  # until A's coil has been on > 150 periods
+            st = link.status()
+            if st["step"] == 0 and st["period"] % (length + 1) > 150:
+                break
+        link.run("B")
+        evs = su.wait_for(
+            link,
+            lambda evs: (
+                su.kind(evs, pr.EV_FAULT)
+                or len(su.run_started(evs)) > 1
+                and link.status()["period"] > 2 * length
+            ),
+        )
+        want = su.reference_of(table, evs)
+        if want.faults:
+            break
+        link.stop()
+    else:
+        raise AssertionError("5 replacements in a row missed A's on-time window")
+    assert want.faults[0][1:] == (ct.E_ON_TIME, 0)
+    fault = su.kind(evs, pr.EV_FAULT)
+    assert fault and (fault[0].tick, fault[0].a, fault[0].channel) == (
+        want.faults[0][0], ct.E_ON_TIME, 0)  # fmt: skip
+    su.assert_same_edges(su.edges(evs), want.edges, target.data.timing_tolerance_ticks)
+    st = link.status()
+    assert st["state"] == "fault" and st["fault"] == "E_ON_TIME" and st["levels"] == 0
