@@ -148,3 +148,41 @@ def test_a_power_cut_at_random_flash_operations_keeps_one_verified_table(target,
         survived += 1
     print(f"flash cuts at {sorted(points)} of {ops} operations: {survived} survived")
     assert survived == len(points)
+
+
+@pytest.mark.destructive
+def test_a_power_cut_at_every_flash_write_of_an_upload_keeps_one_verified_table(target):
+    """posix: a cut at every table, header and commit-marker byte operation of an upload, and
+    at every 64th of the erase (issue 7 item 3; firmware/tests/test_store.c does every byte
+    of the erase too, in RAM). Reports the count tried and survived."""
+    if not target.data.flash_cut:
+        pytest.skip(f"{target.data.name}: no exact flash cut points (posix only)")
+    n = target.channels
+    old, new = su.walk_table(n, salt=15), su.walk_table(n, salt=16)
+    target.link().upload(old)
+    erase, padded = 16384, (len(new) + 3) // 4 * 4
+    ops = erase + padded + 24 + 4
+    points = list(range(0, erase, 64)) + list(range(erase, ops))
+    survived, new_won = 0, 0
+    for cut in points:
+        target.boot(extra=["--power-cut-after-bytes", str(cut)])
+        link = target.link(timeout=0.3, retries=2)
+        link.begin_timeout = link.end_timeout = 1.0
+        with pytest.raises((pr.LinkTimeout, pr.ProtocolError, OSError)):
+            link.upload(new)
+        assert target.wait_exit(5) == 75, f"cut {cut}: the power cut did not happen"
+        target.boot()
+        link = target.link()
+        info = link.identify()
+        ok = {su.crc_of(old), su.crc_of(new)} if cut == ops - 1 else {su.crc_of(old)}
+        assert info["crc"] in ok, f"cut at flash operation {cut}: 0x{info['crc']:08X}"
+        assert (
+            info["slots"][info["active_slot"]]["valid"] and link.status()["levels"] == 0
+        )
+        if info["crc"] == su.crc_of(new):
+            new_won += 1
+            link.upload(old)
+        survived += 1
+    print(f"flash cuts: {len(points)} tried, {survived} survived ({new_won} at the last "
+          f"marker byte booted the new table)")  # fmt: skip
+    assert survived == len(points)
