@@ -156,19 +156,10 @@ def test_heartbeats_in_time_keep_a_run_going_in_real_time(target, tmp_path):
     )
 
 
-def test_replies_stay_prompt_while_telemetry_streams(target, request):
+def test_replies_stay_prompt_while_telemetry_streams(target):
     """protocol.md 7: a reply is queued before more telemetry, telemetry never stalls
     commands. While a run streams edge and event telemetry, every STATUS is answered within
     the protocol's ordinary timeout (0.5 s), so an ESTOP is never stuck behind telemetry."""
-    if target.kind == "twin":  # strict: once fixed, this turns red to be removed
-        request.applymarker(
-            pytest.mark.xfail(
-                strict=True,
-                reason="twin bug (sim/serve): with any telemetry enabled, STATUS round trips grow with "
-                "the run (0.1 s at tick 13k, 0.4 s at 57k, 1.3 s at 203k), then stop (no reply in "
-                "3 s); with telemetry off they stay under 60 ms",
-            )
-        )
     n = target.channels
     table = su.build_table(
         n, 100, [(20000, [1000] + [500] * (n - 1)), (100, [0] * n)],

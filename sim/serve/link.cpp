@@ -65,6 +65,12 @@ bool SerialLink::Pump(TwinBoard& b) {
     if (c >= 0) {
       int one = 1;
       setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      // A UART holds a few bytes, a loopback socket megabytes: with the kernel's default
+      // buffer the unpaced twin queued seconds of telemetry ahead of every reply. A small
+      // buffer makes a slow host stall board time instead (time stands still on pending
+      // output), as the pty's 4 KB does for sma_posix.
+      int sndbuf = 4096;
+      setsockopt(c, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
       fcntl(c, F_SETFL, fcntl(c, F_GETFL) | O_NONBLOCK);
       fd_ = c;
     }

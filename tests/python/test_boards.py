@@ -96,9 +96,9 @@ def test_twin_address_without_a_serve_command_fails_clearly(tmp_path):
     assert "serve" in e.value.line()
 
 
-def test_twin_address_starts_smatwin_serve_on_a_tcp_port_and_stops_it(tmp_path):
+def test_twin_address_with_tcp_starts_smatwin_serve_on_a_tcp_port_and_stops_it(tmp_path):
     exe = _fake_twin(tmp_path, serve=True)
-    b = boards.open_board(f"twin://?exe={exe}&channels=9")
+    b = boards.open_board(f"twin://?exe={exe}&channels=9&tcp=1")
     try:
         assert b.serial_url.startswith("socket://127.0.0.1:")
         argv = (tmp_path / "argv").read_text().split()

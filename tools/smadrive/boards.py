@@ -337,7 +337,7 @@ def _start_twin(address: str, opts: dict[str, str]) -> OpenBoard:
     channels = _channels(opts, address)
     b = OpenBoard(address, "twin", "", channels=channels, virtual_time=True)
     b.tmpdir = tempfile.TemporaryDirectory(prefix="smadrive-twin-")
-    # Only what the address asks for: `smatwin serve --tcp PORT` is the agreed interface.
+    # Only what the address asks for: `smatwin serve --pty PATH | --tcp PORT`.
     extra = ["--channels", str(channels)] if "channels" in opts else []
     if opts.get("scene"):
         extra += ["--scene", str(Path(opts["scene"]).resolve())]
@@ -346,7 +346,11 @@ def _start_twin(address: str, opts: dict[str, str]) -> OpenBoard:
     if opts.get("flash"):  # `smatwin serve --flash FILE`: the table survives the twin
         b.flash = Path(opts["flash"]).resolve()
         extra += ["--flash", str(b.flash)]
-    if _flag(opts, "pty"):
+    # A pty by default: its small kernel buffer keeps the unpaced twin's telemetry from running
+    # seconds ahead of a reply, as it does with sma_posix; a loopback socket buffers megabytes,
+    # so `tcp=1` (remote use) wants `speed=1` too when the host reads telemetry.
+    use_tcp = _flag(opts, "tcp") or not _flag(opts, "pty", default=True)
+    if not use_tcp:
         pty = Path(b.tmpdir.name) / "twin.pty"
         b.proc = subprocess.Popen(
             [str(exe), "serve", "--pty", str(pty), *extra],
