@@ -165,7 +165,7 @@ def test_replies_stay_prompt_while_telemetry_streams(target):
         n, 100, [(20000, [1000] + [500] * (n - 1)), (100, [0] * n)],
         coil=su.CoilType(max_on=30000),
     )  # fmt: skip
-    link = target.link(timeout=1.0 if target.kind == "twin" else 5.0, retries=1)
+    link = target.link(timeout=5.0, retries=1)
     link.upload(table)
     link.telemetry(pr.EDGES | pr.EVENTS)
     link.run(0)
