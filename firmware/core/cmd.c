@@ -171,7 +171,7 @@ static uint16_t do_run(sma_fw *fw, const uint8_t *in, uint16_t len, uint8_t *p) 
     uint16_t nl = (uint16_t)(len - 1u);
     while (nl > 0u && in[nl] == 0u) nl--; /* NUL padding allowed */
     for (i = 0; i < fw->table.pattern_count; i++) {
-      if (name_eq(fw->table.patterns[i].name, in + 1, nl)) idx = i;
+      if (name_eq(sma_pattern_name(&fw->table, i), in + 1, nl)) idx = i;
     }
     if (idx == 0xFFu) return status_only(p, SMA_S_PATTERN);
   }

@@ -168,11 +168,11 @@ static sma_err parse_channels(sma_table *t, const uint8_t *b, sma_error *err) {
   const uint32_t base = SMA_TABLE_HEADER_SIZE + SMA_TABLE_COIL_TYPE_SIZE * t->coil_type_count;
   uint32_t i;
   int32_t dup;
+  t->channels_offset = base;
   for (i = 0; i < t->channel_count; i++) {
     const uint32_t o = base + SMA_TABLE_CHANNEL_SIZE * i;
     err->channel = (int32_t)i;
     if (!name_ok(b + o, SMA_CHANNEL_NAME_LEN)) return fail_at(err, SMA_E_NAME, o);
-    memcpy(t->channel_name[i], b + o, SMA_CHANNEL_NAME_LEN);
     t->channel_type[i] = b[o + 10u];
     if (t->channel_type[i] >= t->coil_type_count) {
       return fail_at(err, SMA_E_COIL_TYPE_REF, o + 10u);
@@ -193,12 +193,12 @@ static sma_err parse_patterns(sma_table *t, const uint8_t *b, sma_error *err) {
                         SMA_TABLE_CHANNEL_SIZE * t->channel_count;
   uint32_t i;
   int32_t dup;
+  t->patterns_offset = base;
   for (i = 0; i < t->pattern_count; i++) {
     const uint32_t o = base + SMA_TABLE_PATTERN_SIZE * i;
     sma_pattern *pt = &t->patterns[i];
     err->pattern = (int32_t)i;
     if (!name_ok(b + o, SMA_PATTERN_NAME_LEN)) return fail_at(err, SMA_E_NAME, o);
-    memcpy(pt->name, b + o, SMA_PATTERN_NAME_LEN);
     pt->first_step = rd16(b, o + 16u);
     pt->step_count = rd16(b, o + 18u);
     pt->repeat = rd16(b, o + 20u);
@@ -345,6 +345,14 @@ sma_err sma_table_validate(sma_table *t, const uint8_t *bytes, uint32_t len, sma
   return sma_table_validate_poll(t, bytes, len, err, NULL, NULL);
 }
 
+const char *sma_channel_name(const sma_table *t, uint8_t channel) {
+  return (const char *)(t->bytes + t->channels_offset + SMA_TABLE_CHANNEL_SIZE * channel);
+}
+
+const char *sma_pattern_name(const sma_table *t, uint8_t pattern) {
+  return (const char *)(t->bytes + t->patterns_offset + SMA_TABLE_PATTERN_SIZE * pattern);
+}
+
 uint32_t sma_step_duration(const sma_table *t, uint16_t step) {
   if (step >= t->step_count) return 0;
   return rd32(t->bytes, t->steps_offset + t->step_size * step);
@@ -471,7 +479,7 @@ size_t sma_table_dump(const sma_table *t, char *buf, size_t cap) {
     out_str(&o, "channel ");
     out_u32(&o, i);
     out_char(&o, ' ');
-    out_name(&o, t->channel_name[i], SMA_CHANNEL_NAME_LEN);
+    out_name(&o, sma_channel_name(t, (uint8_t)i), SMA_CHANNEL_NAME_LEN);
     out_field(&o, "type", t->channel_type[i]);
     out_char(&o, '\n');
   }
@@ -480,7 +488,7 @@ size_t sma_table_dump(const sma_table *t, char *buf, size_t cap) {
     out_str(&o, "pattern ");
     out_u32(&o, i);
     out_char(&o, ' ');
-    out_name(&o, pt->name, SMA_PATTERN_NAME_LEN);
+    out_name(&o, sma_pattern_name(t, (uint8_t)i), SMA_PATTERN_NAME_LEN);
     out_field(&o, "steps", pt->first_step);
     out_char(&o, '+');
     out_u32(&o, pt->step_count);

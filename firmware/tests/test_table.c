@@ -153,8 +153,8 @@ static void test_valid_table_parses_and_validates_with_fields_decoded(void **sta
   assert_int_equal(t.steps_offset, 32 + 80 + 36 + 48);
   assert_int_equal(t.coil_types[1].max_duty_pm, 500);
   assert_int_equal(t.channel_type[2], 1);
-  assert_string_equal(t.channel_name[1], "C1");
-  assert_string_equal(t.patterns[1].name, "P1");
+  assert_string_equal(sma_channel_name(&t, 1), "C1");
+  assert_string_equal(sma_pattern_name(&t, 1), "P1");
   assert_int_equal(t.patterns[1].first_step, 2);
   assert_int_equal(t.patterns[1].repeat, 3);
   assert_int_equal(sma_step_duration(&t, 0), 300);

@@ -125,7 +125,7 @@ int ReplayMain(const std::vector<std::string>& args) {
   std::string known;
   std::vector<std::string> names;
   for (int p = 0; p < table.pattern_count; ++p) {
-    std::string n(table.patterns[p].name, strnlen(table.patterns[p].name, SMA_PATTERN_NAME_LEN));
+    std::string n(sma_pattern_name(&table, static_cast<uint8_t>(p)));
     known += (p ? ", " : "") + n;
     if (n == pattern) pat = p;
   }
@@ -133,7 +133,7 @@ int ReplayMain(const std::vector<std::string>& args) {
     throw std::runtime_error(table_path + ": no pattern \"" + pattern + "\" (table has: " + known +
                              ")");
   for (int c = 0; c < table.channel_count; ++c)
-    names.emplace_back(table.channel_name[c], strnlen(table.channel_name[c], SMA_CHANNEL_NAME_LEN));
+    names.emplace_back(sma_channel_name(&table, static_cast<uint8_t>(c)));
   char crc[16];
   std::snprintf(crc, sizeof crc, "0x%08X", table.crc);
 

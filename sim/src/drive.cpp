@@ -27,8 +27,7 @@ void Drive::Load(const std::string& path, const std::string& pattern, bool avera
   pattern_ = -1;
   std::string known;
   for (int p = 0; p < table_.pattern_count; ++p) {
-    std::string name(table_.patterns[p].name,
-                     strnlen(table_.patterns[p].name, SMA_PATTERN_NAME_LEN));
+    std::string name(sma_pattern_name(&table_, static_cast<uint8_t>(p)));
     known += (p ? ", " : "") + name;
     if (name == pattern) pattern_ = p;
   }
@@ -41,8 +40,7 @@ void Drive::Load(const std::string& path, const std::string& pattern, bool avera
   names_.clear();
   driven_.assign(table_.channel_count, false);
   for (int c = 0; c < table_.channel_count; ++c)
-    names_.emplace_back(table_.channel_name[c],
-                        strnlen(table_.channel_name[c], SMA_CHANNEL_NAME_LEN));
+    names_.emplace_back(sma_channel_name(&table_, static_cast<uint8_t>(c)));
   const sma_pattern& pat = table_.patterns[pattern_];
   repeats_ = pat.repeat == 0;
   min_step_s_ = 1e30;

@@ -233,7 +233,7 @@ uint32_t ts_build(const ts_spec *s, uint8_t *out) {
     out[o + 10] = s->channel_type[i];
   }
   for (i = 0; i < s->pattern_count; i++) {
-    const sma_pattern *p = &s->patterns[i];
+    const ts_pattern *p = &s->patterns[i];
     const uint32_t o = ts_off_pattern(s, i);
     memcpy(out + o, p->name, 16);
     ts_put16(out, o + 16, p->first_step);

@@ -29,6 +29,15 @@ int ts_parse_error_text(const char *text, sma_error *out);
 /* Formats an error like error.txt (without newline) into buf. */
 void ts_format_error(const sma_error *e, char *buf, size_t cap);
 
+/* A pattern record as written (the parsed sma_pattern reads its name in place instead). */
+typedef struct {
+  char name[SMA_PATTERN_NAME_LEN];
+  uint16_t first_step;
+  uint16_t step_count;
+  uint16_t repeat;
+  uint8_t end_action;
+} ts_pattern;
+
 /* Everything a table v1 holds, written by ts_build exactly as given (invalid values too). */
 typedef struct {
   uint16_t tick_us;
@@ -41,7 +50,7 @@ typedef struct {
   sma_coil_type types[SMA_MAX_COIL_TYPES];
   char channel_name[SMA_MAX_CHANNELS][SMA_CHANNEL_NAME_LEN];
   uint8_t channel_type[SMA_MAX_CHANNELS];
-  sma_pattern patterns[SMA_MAX_PATTERNS];
+  ts_pattern patterns[SMA_MAX_PATTERNS];
   uint32_t duration[SMA_MAX_STEPS];
   uint16_t duty[SMA_MAX_STEPS][SMA_MAX_CHANNELS];
 } ts_spec;

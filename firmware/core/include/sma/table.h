@@ -81,8 +81,9 @@ typedef struct {
   uint32_t heat_resume_mk;
 } sma_coil_type;
 
+/* Names are not copied out of the table (they cost 476 bytes of RAM at 22 channels and 16
+ * patterns): read them in place with sma_channel_name() and sma_pattern_name(). */
 typedef struct {
-  char name[SMA_PATTERN_NAME_LEN];
   uint16_t first_step;
   uint16_t step_count;
   uint16_t repeat; /* 0 = until stopped */
@@ -103,11 +104,17 @@ typedef struct {
   uint16_t step_count;
   sma_coil_type coil_types[SMA_MAX_COIL_TYPES];
   uint8_t channel_type[SMA_MAX_CHANNELS];
-  char channel_name[SMA_MAX_CHANNELS][SMA_CHANNEL_NAME_LEN];
   sma_pattern patterns[SMA_MAX_PATTERNS];
-  uint32_t steps_offset; /* byte offset of step 0 */
-  uint32_t step_size;    /* 4 + 2 * channel_count */
+  uint32_t channels_offset; /* byte offset of channel record 0 */
+  uint32_t patterns_offset; /* byte offset of pattern record 0 */
+  uint32_t steps_offset;    /* byte offset of step 0 */
+  uint32_t step_size;       /* 4 + 2 * channel_count */
 } sma_table;
+
+/* Names of a parsed table, read in place: NUL-terminated (the parser checked it), valid while
+ * `bytes` is. Index < channel_count / pattern_count. */
+const char *sma_channel_name(const sma_table *t, uint8_t channel);
+const char *sma_pattern_name(const sma_table *t, uint8_t pattern);
 
 /* CRC-32/ISO-HDLC. Start with crc = 0 for a new computation; chainable over pieces. */
 uint32_t sma_crc32(uint32_t crc, const void *data, size_t len);
