@@ -146,11 +146,19 @@ def breach(s: Chan, k: Coil, p: int, hi: int, hi_max: int | None = None) -> int:
     return 0
 
 
-def advance(s: Chan, k: Coil, p: int, hi: int, hold_thermal: bool = False) -> None:
-    """One period's update with `hi` ticks driven (0 = off, held channels included)."""
+def advance(
+    s: Chan,
+    k: Coil,
+    p: int,
+    hi: int,
+    hold_thermal: bool = False,
+    on: bool | None = None,
+) -> None:
+    """One period's update with `hi` ticks driven (0 = off, held channels included); `on`:
+    the channel counts as on though `hi` is 0 (driven at the boundary, then cut)."""
     s.level = max(0, _refilled(s, k, p) - hi * 1000)
     s.heat = min(_heat_next(s, k, p, hi), 0xFFFFFFFF)
-    if hi > 0:
+    if hi > 0 or on:
         s.on_run = min(s.on_run + p, SAT)
         s.off_run, s.need_cool = COOL, 0
     else:
@@ -397,17 +405,29 @@ def check_limits(
     grid: int,
     end: int,
     state: list[Chan] | None = None,
+    cuts: set[int] | frozenset = frozenset(),
 ) -> list[Violation]:
     """Every limit breach in an edge trace [(tick, channel, level)] from boundary `grid`
     (a tick at which a PWM period starts) to `end`, with the coils in `state` at `grid`
-    (default: at rest). Replays the state of pattern-table.md 4.2 on what was driven."""
+    (default: at rest). Replays the state of pattern-table.md 4.2 on what was driven.
+
+    `cuts`: ticks at which a stop or fault dropped every output. A cut in a boundary's own
+    tick leaves the period driven for zero ticks; the board's guard counts that period as
+    on (it was driven at the boundary), so with `cuts` the checker does too. Without them
+    (a bare pin trace) the period is off, and a restart right after it needs its cooldown
+    (docs/hil.md, known gaps)."""
     t = table if isinstance(table, Table) else parse(table)
     p = t.period
     st = state if state is not None else rest(t)
     hi, bad = on_ticks(edges, t.channels, grid, p, end)
+    cut_on: dict[int, set[int]] = {}
+    for x, c, v in edges:
+        if v == 0 and x in cuts and x >= grid and (x - grid) % p == 0:
+            cut_on.setdefault((x - grid) // p, set()).add(c)
     for k, row in enumerate(hi):
         b = grid + k * p
-        on = [c for c in range(t.channels) if row[c] > 0]
+        zero = cut_on.get(k, set())
+        on = [c for c in range(t.channels) if row[c] > 0 or c in zero]
         if len(on) > t.max_on:
             bad.append(
                 Violation(
@@ -416,14 +436,14 @@ def check_limits(
             )
         for c in range(t.channels):
             k_ = t.coil(c)
-            if row[c] > 0:
+            if row[c] > 0 or c in zero:
                 s = st[c]
                 code = breach(s, k_, p, row[c])
                 if code:
                     bad.append(
                         Violation(b, c, LIMIT_NAMES[code], _why(code, s, k_, p, row[c]))
                     )
-            advance(st[c], k_, p, row[c])
+            advance(st[c], k_, p, row[c], on=c in zero)
     return bad
 
 

@@ -103,3 +103,12 @@ def assert_same_edges(got: list, want: list, tolerance: int = 0) -> None:
     assert len(got) == len(want), (
         f"board gave {len(got)} edges, schedule has {len(want)}"
     )
+
+
+def cut_ticks(events) -> set[int]:
+    """Ticks at which a stop or a fault dropped the outputs (for check_limits' `cuts`)."""
+    return {
+        e.tick
+        for e in events
+        if (e.kind == pr.EV_RUN and e.a == 0 and e.b in (1, 2)) or e.kind == pr.EV_FAULT
+    }

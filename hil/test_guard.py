@@ -235,3 +235,42 @@ def test_a_coil_kept_on_across_a_pattern_replacement_faults_on_time(target):
     su.assert_same_edges(su.edges(evs), want.edges, target.data.timing_tolerance_ticks)
     st = link.status()
     assert st["state"] == "fault" and st["fault"] == "E_ON_TIME" and st["levels"] == 0
+
+
+def test_a_stop_in_a_boundary_tick_counts_that_period_as_on(target):
+    """Pins a spec gap (docs/hil.md): a STOP in the very tick of a period boundary cuts a
+    period the guard has already charged as on, so a RUN right after continues the on-run
+    without the cooldown the pins alone would need. With 1-tick periods every stop is in a
+    boundary tick, so this is deterministic where the RUN is read before the next tick."""
+    n = target.channels
+    coil = CoilType(cool_base=50, max_on=2_000_000)
+    table = build_table(n, 1, [(100_000, _one(n)), (60, _z(n))], coil=coil)
+    link = target.link()
+    link.upload(table)
+    link.telemetry(pr.EDGES | pr.EVENTS)
+    link.run(0)
+    su.wait_for(link, lambda evs: su.edges(evs))
+    link.stop()
+    link.run(0)  # at once: coil 0 had no 50 ticks off
+    su.wait_for(link, lambda evs: len(su.run_started(evs)) == 2)
+    link.stop()
+    evs = su.wait_for(link, su.ends(2))
+    stop = su.run_ended(evs)[0].tick
+    restart = su.run_started(evs)[1].tick
+    assert restart - stop < 50, (
+        "the restart came after a full cooldown: the test is moot"
+    )
+    want = su.reference_of(table, evs)
+    su.assert_same_edges(su.edges(evs), want.edges, target.data.timing_tolerance_ticks)
+    end = max(e.tick for e in evs) + 1
+    first = su.run_started(evs)[0].tick
+    cuts = su.cut_ticks(evs)
+    assert ct.check_limits(table, su.edges(evs), first, end, cuts=cuts) == []
+    bare = ct.check_limits(table, su.edges(evs), first, end)  # the pins alone
+    if [h for h in want.holds if h[2] == ct.E_COOLDOWN]:
+        # the RUN was read after the next boundary: the guard saw the coil off and made
+        # it cool down (QEMU's UART latency); nothing to see on the pins either
+        assert bare == []
+    else:
+        # the RUN was read before the next boundary (posix, twin): the on-run continues
+        assert restart == stop + 1 and [v.limit for v in bare] == ["cooldown"]

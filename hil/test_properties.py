@@ -1,7 +1,7 @@
 """Property tests against the board (issue 7 item 2), hypothesis-driven, seeded:
 
-- random valid tables under random command sequences (run, replace, stop, e-stop and clear,
-  heartbeat gaps, resets) never give an edge trace that breaks a coil limit, and the trace
+- random valid tables under random command sequences (run, replace, stop, stop-and-run,
+  e-stop and clear, heartbeat gaps, resets) never give an edge trace that breaks a coil limit, and the trace
   is the guarded reference schedule edge for edge;
 - a random table is accepted by the board exactly when the tools' validator accepts it,
   refused with the same code and location otherwise, and a refused table never runs.
@@ -84,6 +84,7 @@ ops = st.lists(
         st.tuples(st.just("run"), st.integers(0, 1)),
         st.tuples(st.just("wait"), st.integers(0, 20)),
         st.just(("stop", 0)),
+        st.tuples(st.just("restart"), st.integers(0, 1)),
         st.just(("estop", 0)),
         st.just(("gap", 0)),
         st.just(("reset", 0)),
@@ -115,6 +116,12 @@ def play(target, table: bytes, script) -> list[list]:
             link.poll(arg / 1000)
         elif op == "stop":
             link.stop()
+        elif (
+            op == "restart"
+        ):  # stop and run again at once: coils that were on must cool
+            link.stop()
+            link.run(arg)
+            link.poll(0.005)
         elif op == "estop":
             link.estop()
             link.poll(0.005)
@@ -150,7 +157,7 @@ def check_boot(table: bytes, evs: list) -> None:
         return
     edges = su.edges(evs)
     end = max(e.tick for e in evs) + 1
-    bad = ct.check_limits(table, edges, starts[0].tick, end)
+    bad = ct.check_limits(table, edges, starts[0].tick, end, cuts=su.cut_ticks(evs))
     assert bad == [], f"the board's trace breaks a limit: {bad[0]}"
     want = su.reference_of(table, evs)
     su.assert_same_edges(edges, want.edges)
