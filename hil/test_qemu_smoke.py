@@ -15,7 +15,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 import qemu_board
-import smaproto
+from smadrive import protocol as smaproto
 
 
 def _register_factory() -> None:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import random
 import struct
-import sys
 import zlib
 from collections import deque
 
@@ -425,30 +424,3 @@ def test_upload_that_stalls_raises_link_timeout_naming_the_block_stage():
         lk.upload(table_of(6))
     assert "upload block" in str(e.value) and "stalled" in str(e.value)
     assert board.table == b""
-
-
-# ---------------------------------------------------------------- hil compatibility
-
-
-def test_the_api_is_a_superset_of_hil_smaproto():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "hil" / "smaproto.py"
-    if not path.exists():
-        pytest.skip("hil/smaproto.py is gone (hil imports smadrive.protocol)")
-    spec = importlib.util.spec_from_file_location("smaproto_ref", path)
-    ref = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = ref  # dataclasses look their module up while being defined
-    try:
-        spec.loader.exec_module(ref)
-    finally:
-        del sys.modules[spec.name]
-    public = {n for n in vars(ref) if not n.startswith("_") and n not in ("annotations",)}
-    missing = sorted(n for n in public if not hasattr(pr, n))
-    assert not missing
-    for name in [n for n in dir(ref.Link) if not n.startswith("__")]:
-        assert hasattr(pr.Link, name) or name in pr.Link.__dataclass_fields__, name
-    t = ref.build_table(9, 100, [(100, [500] * 9)])
-    assert pr.build_table(9, 100, [(100, [500] * 9)]) == t
-    assert pr.expected_edges(t, 0, 0, 3) == ref.expected_edges(t, 0, 0, 3)
