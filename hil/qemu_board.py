@@ -12,45 +12,13 @@ its two table slots, so killing QEMU is a power cut.
 from __future__ import annotations
 
 import shutil
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-MPS2_ELF = (
-    ROOT
-    / "build"
-    / "arm"
-    / "firmware"
-    / "ports"
-    / "mps2-an386"
-    / "smadrive-mps2-an386.elf"
-)
-BOARD_BY_CHANNELS = {9: "smadrive-9", 22: "smadrive-22"}
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def qemu_command(
-    elf: Path, port: int, flash: Path, board: str, shift: int = 4
-) -> list[str]:
-    return [
-        "qemu-system-arm",
-        "-M", "mps2-an386",
-        "-nographic",
-        "-monitor", "none",
-        "-serial", f"tcp:127.0.0.1:{port},server=on,wait=on,nodelay=on",
-        "-semihosting-config",
-        f"enable=on,target=native,arg=smadrive,arg=board={board},arg=flash={flash}",
-        "-icount", f"shift={shift},sleep=off",
-        "-kernel", str(elf),
-    ]  # fmt: skip
+# One definition of the QEMU command line, the image path and the board names: the tools'.
+from smadrive.boards import BOARD_BY_CHANNELS, MPS2_ELF, free_port, qemu_command
 
 
 def boot_qemu(
