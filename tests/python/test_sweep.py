@@ -4,20 +4,71 @@ from __future__ import annotations
 
 import csv
 import json
+import socket
+import sys
 
 import pytest
 
 from board_helpers import CIRCULAR, cli, needs_twin
-from smadrive.errors import DependencyPendingError, ExitCode
-from smadrive.sweep import Cell, check_scheduler, table_text
+from smadrive.errors import DependencyMissingError, ExitCode
+from smadrive.sweep import Cell, check_scheduler, sweep, table_text
 
 
-def test_dask_scheduler_fails_saying_the_dependency_is_pending():
-    with pytest.raises(DependencyPendingError) as e:
+def test_scheduler_without_dask_installed_fails_with_exit_12_saying_how_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import fails as if not installed
+    with pytest.raises(DependencyMissingError) as e:
         check_scheduler("tcp://10.0.0.1:8786")
-    assert "pending approval" in e.value.line() and e.value.code == ExitCode.DEPENDENCY_PENDING
+    assert "tools[cluster]" in e.value.line() and e.value.code == ExitCode.DEPENDENCY_MISSING
     r = cli("sweep", CIRCULAR, "--scheduler", "tcp://10.0.0.1:8786")
-    assert r.exit_code == 12 and "dask" in r.output
+    assert r.exit_code == 12 and "dask.distributed" in r.output
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_scheduler_fails_with_exit_13_naming_the_address():
+    addr = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
+    r = cli("sweep", CIRCULAR, "--scheduler", addr, "--connect-timeout", "1", "--no-progress")
+    assert r.exit_code == ExitCode.CLUSTER, r.output
+    assert f"--scheduler {addr}: cannot reach the Dask scheduler" in r.output
+    assert "dask scheduler" in r.output  # says what to do
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as c:
+        yield c
+
+
+@needs_twin
+def test_cluster_sweep_computes_the_same_cells_as_local_processes(cluster, tmp_path):
+    pats, steps = ["BF", "BG"], [0.1, 0.4]
+    local = sweep(CIRCULAR, pats, steps, duration=2.0, workers=1)
+    seen = []
+    remote = sweep(
+        CIRCULAR, pats, steps, duration=2.0, scheduler=cluster.scheduler_address,
+        progress=seen.append,
+    )  # fmt: skip
+    assert [(c.pattern, c.step_s) for c in remote] == [(p, s) for p in pats for s in steps]
+    assert len(seen) == 4  # progress once per cell, as each finishes
+    for a, b in zip(local, remote, strict=True):
+        assert (a.refused, a.valid, a.error is None) == (b.refused, b.valid, b.error is None)
+        assert a.distance_mm == b.distance_mm  # the twin is deterministic: same cell, same run
+    assert remote[2].refused  # BG at 0.1 s breaks the cooldown limit on the cluster too
+    r = cli(
+        "sweep", CIRCULAR, "--patterns", "BF", "--steps", "0.4", "--duration", "2s",
+        "--scheduler", cluster.scheduler_address, "--out-dir", tmp_path, "--no-progress",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads((tmp_path / "sweep.json").read_text())[0]["distance_mm"] == pytest.approx(
+        local[1].distance_mm
+    )
 
 
 def test_table_text_marks_refused_and_invalid_cells_and_names_the_best():

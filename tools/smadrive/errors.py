@@ -20,7 +20,8 @@ class ExitCode(IntEnum):
     PROTOCOL = 9  # any other refusal or malformed reply from the board
     TARGET_MISSING = 10  # an emulated target (posix, qemu, twin) is not built or not installed
     SIMULATION = 11  # the twin failed or gave no valid result
-    DEPENDENCY_PENDING = 12  # a feature needs a dependency that is not approved yet (dask)
+    DEPENDENCY_MISSING = 12  # a feature needs an optional dependency not installed (dask)
+    CLUSTER = 13  # the Dask scheduler cannot be reached, or it has no workers
     INTERRUPTED = 130  # Ctrl-C (128 + SIGINT), after the board was left in a known state
 
 
@@ -77,8 +78,12 @@ class SimulationError(SmadriveError):
     code = ExitCode.SIMULATION
 
 
-class DependencyPendingError(SmadriveError):
-    code = ExitCode.DEPENDENCY_PENDING
+class DependencyMissingError(SmadriveError):
+    code = ExitCode.DEPENDENCY_MISSING
+
+
+class ClusterError(SmadriveError):
+    code = ExitCode.CLUSTER
 
 
 class Interrupted(SmadriveError):

@@ -5,9 +5,10 @@
     cells = sweep("tools/patterns/circular.toml", ["BF", "BG", "BFG"], [0.1, 0.2, 0.5])
 
 Each cell compiles one pattern at one step and runs `smatwin run` (smadrive.simulate), in a
-concurrent.futures process pool (`workers`, default 2: the machine is shared). A Dask cluster
-(`scheduler=`) needs the dask dependency, which is not approved yet: asking for it fails with
-DependencyPendingError instead of pretending.
+concurrent.futures process pool (`workers`, default 2: the machine is shared), or, given a
+scheduler address (`scheduler="tcp://host:8786"`), as tasks on a Dask cluster (the optional
+`cluster` extra: dask.distributed). Cluster workers run the same `_run_cell`, so they need
+smadrive installed and `smatwin` built at the same paths (a shared checkout) or `SMATWIN` set.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from smadrive.errors import DependencyPendingError, ExitCode, SmadriveError
+from smadrive.errors import ClusterError, DependencyMissingError, ExitCode, SmadriveError
 
 FIG7_PATTERNS = ["BF", "BG", "BFG"]
 FIG7_STEPS = [round(0.1 * k, 1) for k in range(1, 11)]
@@ -63,13 +64,67 @@ def _run_cell(
 
 
 def check_scheduler(scheduler: str | None) -> None:
-    """Dask is not an approved dependency yet: say so rather than fake a cluster."""
-    if scheduler is not None:
-        raise DependencyPendingError(
-            f"sweep --scheduler {scheduler}: running on a Dask cluster needs the dask "
-            "dependency, which is pending approval (not installed, not faked)",
-            "run without --scheduler: local processes (--workers N)",
-        )
+    """With a scheduler address, dask.distributed must be importable; say how to get it."""
+    if scheduler is None:
+        return
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise DependencyMissingError(
+            f"sweep --scheduler {scheduler}: running on a Dask cluster needs dask.distributed, "
+            "which is not installed",
+            'pip install -e "tools[cluster]" (scripts/setup does), or run without --scheduler',
+        ) from None
+
+
+def _connect(scheduler: str, timeout: float):
+    """A dask.distributed Client on `scheduler`, with at least one worker; ClusterError if not."""
+    from distributed import Client
+
+    hint = (
+        "start one with `dask scheduler` and `dask worker ADDRESS` on each machine, "
+        "or run without --scheduler (local processes)"
+    )
+    try:
+        client = Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as e:
+        raise ClusterError(
+            f"sweep --scheduler {scheduler}: cannot reach the Dask scheduler "
+            f"within {timeout:g} s ({type(e).__name__}: {e})",
+            hint,
+        ) from None
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (OSError, TimeoutError):
+        client.close()
+        raise ClusterError(
+            f"sweep --scheduler {scheduler}: the scheduler has no workers after {timeout:g} s",
+            hint,
+        ) from None
+    return client
+
+
+def _sweep_cluster(scheduler, grid, args, progress, timeout) -> dict[tuple[str, float], Cell]:
+    from distributed import as_completed as completed
+
+    client = _connect(scheduler, timeout)
+    results: dict[tuple[str, float], Cell] = {}
+    try:
+        # pure=False: a cell is a run of an external program, never deduplicated by Dask
+        futs = [client.submit(_run_cell, args[0], p, s, *args[1:], pure=False) for p, s in grid]
+        where = {f.key: cell for f, cell in zip(futs, grid, strict=True)}
+        for f in completed(futs):
+            try:
+                c = f.result()
+            except Exception as e:  # a worker died or could not run the cell: name the cell
+                p, s = where[f.key]
+                c = Cell(p, s, error=f"on the cluster: {type(e).__name__}: {e}")
+            results[(c.pattern, c.step_s)] = c
+            if progress:
+                progress(c)
+    finally:
+        client.close()
+    return results
 
 
 def sweep(
@@ -83,6 +138,7 @@ def sweep(
     scheduler: str | None = None,
     progress: Callable[[Cell], None] | None = None,
     ensemble: int | None = None,
+    connect_timeout: float = 10.0,
 ) -> list[Cell]:
     """Run every (pattern, step) cell; returns the cells in grid order (patterns, then steps).
 
@@ -92,7 +148,11 @@ def sweep(
     grid = [(p, s) for p in patterns for s in steps]
     results: dict[tuple[str, float], Cell] = {}
     sc = None if scene is None else str(scene)
-    if workers <= 1:
+    if scheduler is not None:
+        results = _sweep_cluster(
+            scheduler, grid, (str(path), duration, sc, ensemble), progress, connect_timeout
+        )
+    elif workers <= 1:
         for p, s in grid:
             c = _run_cell(str(path), p, s, duration, sc, ensemble)
             results[(p, s)] = c

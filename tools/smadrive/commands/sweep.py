@@ -33,7 +33,14 @@ def _steps(value: str) -> list[float]:
 @click.option("--duration", default="10s", show_default=True, metavar="TIME", help="sim time")
 @click.option("--scene", type=click.Path(exists=True, dir_okay=False), help="twin scene .toml")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(1, 64))
-@click.option("--scheduler", metavar="ADDRESS", help="Dask scheduler (dependency pending)")
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    help="Dask scheduler, e.g. tcp://host:8786 (runs the cells on its workers)",
+)
+@click.option(
+    "--connect-timeout", default=10.0, show_default=True, metavar="S", help="for --scheduler"
+)
 @click.option("--out-dir", default="out", show_default=True, help="sweep.csv/.json/.png here")
 @click.option("--progress/--no-progress", default=True, help="progress bar on stderr")
 @click.option(
@@ -41,7 +48,17 @@ def _steps(value: str) -> list[float]:
 )
 @handles_errors
 def command(
-    file, patterns, steps, duration, scene, workers, scheduler, out_dir, progress, ensemble
+    file,
+    patterns,
+    steps,
+    duration,
+    scene,
+    workers,
+    scheduler,
+    connect_timeout,
+    out_dir,
+    progress,
+    ensemble,
 ):
     """Run the twin on every PATTERN x STEP cell of FILE; print the distance table, write
     sweep.csv, sweep.json and sweep.png (distance against step, one line per pattern)."""
@@ -74,6 +91,7 @@ def command(
             scheduler=scheduler,
             progress=tick,
             ensemble=ensemble,
+            connect_timeout=connect_timeout,
         )
     finally:
         bar.close()
