@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import socket
 import sys
 
@@ -38,11 +39,17 @@ def test_unreachable_scheduler_fails_with_exit_13_naming_the_address():
 
 
 @pytest.fixture(scope="module")
-def cluster():
+def cluster(tmp_path_factory):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as c:
+    here = os.getcwd()
+    os.chdir(tmp_path_factory.mktemp("workers"))  # workers elsewhere, as on another machine
+    try:
+        c = distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+    finally:
+        os.chdir(here)
+    with c:
         yield c
 
 
@@ -52,7 +59,7 @@ def test_cluster_sweep_computes_the_same_cells_as_local_processes(cluster, tmp_p
     local = sweep(CIRCULAR, pats, steps, duration=2.0, workers=1)
     seen = []
     remote = sweep(
-        CIRCULAR, pats, steps, duration=2.0, scheduler=cluster.scheduler_address,
+        os.path.relpath(CIRCULAR), pats, steps, duration=2.0, scheduler=cluster.scheduler_address,
         progress=seen.append,
     )  # fmt: skip
     assert [(c.pattern, c.step_s) for c in remote] == [(p, s) for p in pats for s in steps]

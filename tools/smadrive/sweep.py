@@ -149,9 +149,9 @@ def sweep(
     results: dict[tuple[str, float], Cell] = {}
     sc = None if scene is None else str(scene)
     if scheduler is not None:
-        results = _sweep_cluster(
-            scheduler, grid, (str(path), duration, sc, ensemble), progress, connect_timeout
-        )
+        # a worker's working directory is its own: send absolute paths (a shared checkout)
+        where = (str(Path(path).resolve()), duration, sc and str(Path(sc).resolve()), ensemble)
+        results = _sweep_cluster(scheduler, grid, where, progress, connect_timeout)
     elif workers <= 1:
         for p, s in grid:
             c = _run_cell(str(path), p, s, duration, sc, ensemble)
