@@ -1,0 +1,312 @@
+// Sphere forces with the implicit Jacobian: ring stretch, anisotropic hinges, coils, ground.
+#include <algorithm>
+#include <cmath>
+
+#include "sphere/sphere_hinge.hpp"
+#include "sphere/sphere_model.hpp"
+
+namespace smatwin {
+namespace sphere {
+namespace {
+
+inline void AddBlock(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c) {
+  const int* base = &m.slot_base[3 * m.blk[static_cast<size_t>(a) * m.n + b]];
+  double* x = jac.data();
+  for (int col = 0; col < 3; ++col)
+    for (int r = 0; r < 3; ++r) x[base[col] + r] += c(r, col);
+}
+inline void AddPair(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c) {
+  AddBlock(m, jac, a, a, c);
+  AddBlock(m, jac, b, b, c);
+  AddBlock(m, jac, a, b, -c);
+  AddBlock(m, jac, b, a, -c);
+}
+
+// Eq. (4) slide test and the cold coil's memory, exactly as the planar twin's forces_coil.cpp
+// (its helpers are file-local there; the segment law is the same, only the vectors are 3-D).
+bool Slides(const CoilParams& cp, const CoilSeg& sg, double x, double f_net, double F) {
+  if (f_net <= 0.0) return true;
+  if (F <= 0.0 && cp.cold != ColdMode::kHold) return true;
+  return cp.slider * x <= f_net * sg.xv0;
+}
+inline double MemoryStiffness(const CoilParams& cp, double F) {
+  return F <= 0.0 && cp.cold == ColdMode::kRecover ? cp.k_memory : 0.0;
+}
+
+void RingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut& out) {
+  Vec& f = *out.f;
+  const double h = out.h;
+  for (const Link& k : m.links) {
+    Vec3 d = P3(q, k.j) - P3(q, k.i);
+    const double x = d.norm();
+    Vec3 e = d / x;
+    const double xdot = (P3(v, k.j) - P3(v, k.i)).dot(e);
+    const double T = m.k_stretch * (x - k.rest) + m.b_stretch * xdot;
+    f.segment<3>(3 * k.i) += T * e;
+    f.segment<3>(3 * k.j) -= T * e;
+    if (out.jac) {
+      Mat3 ee = e * e.transpose();
+      Mat3 c =
+          (h * h * m.k_stretch + h * m.b_stretch) * ee + h * h * T / x * (Mat3::Identity() - ee);
+      AddPair(m, *out.jac, k.i, k.j, c);
+    }
+  }
+  // Hinges: E = 1/2 k_in (theta - theta0)^2 + 1/2 k_out psi^2; Gauss-Newton stiffness
+  // k g g^T in the Jacobian (the residual is exact; the curvature terms are left out).
+  const double c_in = m.b_bend, c_out = m.k_in > 0 ? m.b_bend * m.k_out / m.k_in : 0.0;
+  for (const Hinge& hg : m.hinges) {
+    const int ps[5] = {hg.a, hg.i, hg.j, hg.k, hg.b};
+    HingeEval he = EvalHinge(P3(q, hg.a), P3(q, hg.i), P3(q, hg.j), P3(q, hg.k), P3(q, hg.b), true);
+    double rt = 0, rp = 0;
+    for (int z = 0; z < 5; ++z) {
+      rt += he.gt[z].dot(P3(v, ps[z]));
+      rp += he.gp[z].dot(P3(v, ps[z]));
+    }
+    const double ft = m.k_in * (he.theta - hg.theta0) + c_in * rt;
+    const double fp = m.k_out * he.psi + c_out * rp;
+    for (int z = 0; z < 5; ++z) f.segment<3>(3 * ps[z]) -= ft * he.gt[z] + fp * he.gp[z];
+    if (out.jac) {
+      const double at = h * h * m.k_in + h * c_in, ap = h * h * m.k_out + h * c_out;
+      for (int x = 0; x < 5; ++x)
+        for (int y = 0; y < 5; ++y) {
+          Mat3 c = at * he.gt[x] * he.gt[y].transpose() + ap * he.gp[x] * he.gp[y].transpose();
+          AddBlock(m, *out.jac, ps[x], ps[y], c);
+        }
+    }
+  }
+}
+
+void CoilForces3(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
+                 SphereForceOut& out) {
+  Vec& f = *out.f;
+  const CoilParams& cp = m.cp;
+  const double h = out.h;
+  for (size_t g = 0; g < m.segs.size(); ++g) {
+    const CoilSeg& sg = m.segs[g];
+    const int s = static_cast<int>(g);
+    Vec3 d = P3(q, sg.j) - P3(q, sg.i);
+    const double x = d.norm();
+    Vec3 e = d / x;
+    const double xdot = (P3(v, sg.j) - P3(v, sg.i)).dot(e);
+    const double Fa = F[sg.coil];
+    if (h <= 0.0) {  // no step: the explicit segment law (force checks in the tests)
+      const double T = CoilSegment(cp, sg, x, xdot, xd[s], Fa).tension;
+      f.segment<3>(3 * sg.i) += T * e;
+      f.segment<3>(3 * sg.j) -= T * e;
+      continue;
+    }
+    // Backward Euler on c dx_d/dt = k (x - x_d - x_v0) + b (dx/dt - dx_d/dt) - F_d, solved
+    // per segment so the dashpot enters the Jacobian (as the planar twin's implicit step).
+    const double Fp = cp.active_in_dashpot ? 0.0 : Fa, Fd = cp.active_in_dashpot ? Fa : 0.0;
+    const double xd0 = xd[s];
+    const double km = MemoryStiffness(cp, Fa);
+    const double f_lock = cp.k * (x - xd0 - sg.xv0) + cp.b * xdot;
+    const double gnet = f_lock - Fd + km * (sg.xd0 - xd0);
+    double xd1 = xd0;
+    bool free;
+    if (out.freeze && out.seg_mode) {
+      free = (*out.seg_mode)[s] != 0;
+    } else {
+      free = Slides(cp, sg, x, gnet, Fa);
+      if (out.seg_mode) (*out.seg_mode)[s] = free;
+    }
+    const double den = cp.b + cp.c + h * (cp.k + km);
+    if (free) {
+      xd1 = xd0 + h * gnet / den;
+      if (cp.stop_lo && xd1 < 0.0) xd1 = 0.0, free = false;
+      if (cp.stop_hi && xd1 > sg.xd0) xd1 = sg.xd0, free = false;
+    }
+    double dTdx, dTdv;
+    if (free) {
+      dTdx = cp.k * (cp.c + h * km) / den;
+      dTdv = cp.b * (cp.c + h * km) / den;
+    } else {
+      dTdx = cp.k;
+      dTdv = cp.b;
+    }
+    const double T = cp.k * (x - xd1 - sg.xv0) + cp.b * (xdot - (xd1 - xd0) / h) + Fp;
+    if (out.xd_new) (*out.xd_new)[s] = xd1;
+    out.modes = out.modes * 31u + static_cast<uint64_t>(free ? 1 : (xd1 == xd0 ? 2 : 3));
+    if (out.jac) {
+      Mat3 ee = e * e.transpose();
+      Mat3 c =
+          (h * h * dTdx + h * dTdv) * ee + h * h * std::max(T, 0.0) / x * (Mat3::Identity() - ee);
+      AddPair(m, *out.jac, sg.i, sg.j, c);
+    }
+    f.segment<3>(3 * sg.i) += T * e;
+    f.segment<3>(3 * sg.j) -= T * e;
+  }
+}
+
+struct Contact3 {
+  bool touching = false, normal_on = false, stick = false;
+  double N = 0, dk = 0, db = 0, tn = 0;
+  Vec3 ft = Vec3::Zero(), that = Vec3::Zero();
+};
+
+Contact3 EvalContact(const SphereModel& m, const Vec3& x, const Vec3& v, const Anchor3& an,
+                     bool friction, int frozen) {
+  const TerrainDef& td = m.scene.terrain;
+  Contact3 c;
+  const double depth = -m.gn.dot(x);
+  if (depth <= 0.0) return c;
+  c.touching = true;
+  const double drate = -v.dot(m.gn);
+  const double ds = td.smooth;
+  double N;
+  if (depth < ds) {  // C1 onset, as the planar twin (docs/model.md, Contact)
+    N = td.k * depth * depth / (2 * ds) + td.b * drate * depth / ds;
+    c.dk = td.k * depth / ds + td.b * drate / ds;
+    c.db = td.b * depth / ds;
+  } else {
+    N = td.k * (depth - 0.5 * ds) + td.b * drate;
+    c.dk = td.k;
+    c.db = td.b;
+  }
+  c.normal_on = N > 0.0;
+  c.N = std::max(N, 0.0);
+  if (!friction || c.N == 0.0) return c;
+  Vec3 e = x - an.a;
+  e -= m.gn * m.gn.dot(e);
+  Vec3 vt = v - m.gn * m.gn.dot(v);
+  Vec3 trial = -td.k_tangent * e - td.b_tangent * vt;
+  const double mag = trial.norm();
+  const double mu = an.touching && an.sliding ? td.mu_kinetic : td.mu_static;
+  if (frozen >= 0 ? frozen == 1 : mag <= mu * c.N) {
+    c.stick = true;
+    c.ft = trial;
+  } else {
+    c.stick = false;
+    c.that = mag > 0 ? Vec3(trial / mag) : Vec3::Zero();
+    c.tn = mag;
+    c.ft = td.mu_kinetic * c.N * c.that;
+  }
+  return c;
+}
+
+void GroundForces(const SphereModel& m, const Vec& q, const Vec& v,
+                  const std::vector<Anchor3>& anchors, bool friction, SphereForceOut& out) {
+  Vec& f = *out.f;
+  const TerrainDef& td = m.scene.terrain;
+  const double h = out.h;
+  const Mat3 Pt = Mat3::Identity() - m.gn * m.gn.transpose();
+  for (int p = 0; p < m.n_shell; ++p) {
+    const int frozen = out.freeze && out.stick_mode ? (*out.stick_mode)[p] : -1;
+    Contact3 c = EvalContact(m, P3(q, p), P3(v, p), anchors[p], friction, frozen);
+    if (!out.freeze && out.stick_mode) (*out.stick_mode)[p] = c.stick;
+    if (!c.normal_on) {
+      if (c.touching) ++out.contacts;
+      continue;
+    }
+    out.modes = out.modes * 1000003u + static_cast<uint64_t>(p * 4 + 1 + 2 * c.stick);
+    if (out.jac) {
+      Mat3 cm = (h * h * c.dk + h * c.db) * m.gn * m.gn.transpose();
+      const double kt = h * h * td.k_tangent + h * td.b_tangent;
+      if (c.stick)
+        cm += kt * Pt;
+      else if (c.tn > 0)  // the slip force turns with the anchor spring: tangential stiffness
+        cm += kt * (td.mu_kinetic * c.N / c.tn) * (Pt - c.that * c.that.transpose());
+      AddBlock(m, *out.jac, p, p, cm);
+    }
+    ++out.contacts;
+    f.segment<3>(3 * p) += c.N * m.gn + c.ft;
+  }
+}
+
+}  // namespace
+
+void SphereInternalForces(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd,
+                          const Vec& F, SphereForceOut& out) {
+  out.f->setZero();
+  out.modes = 0;
+  RingForces(m, q, v, out);
+  CoilForces3(m, q, v, xd, F, out);
+}
+
+void SphereForces(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
+                  const std::vector<Anchor3>& anchors, bool friction, SphereForceOut& out) {
+  Vec& f = *out.f;
+  f.setZero();
+  out.modes = 0;
+  out.contacts = 0;
+  for (int p = 0; p < m.n; ++p) f[3 * p + 2] -= m.pmass[p] * m.gravity;
+  if (out.drag > 0.0) {
+    for (int d = 0; d < 3 * m.n; ++d) f[d] -= out.drag * m.mass[d] * v[d];
+    if (out.jac)
+      for (int p = 0; p < m.n; ++p)
+        AddBlock(m, *out.jac, p, p, out.h * out.drag * m.pmass[p] * Mat3::Identity());
+  }
+  RingForces(m, q, v, out);
+  CoilForces3(m, q, v, xd, F, out);
+  GroundForces(m, q, v, anchors, friction, out);
+}
+
+void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
+                         std::vector<Anchor3>& anchors) {
+  const TerrainDef& td = m.scene.terrain;
+  for (int p = 0; p < m.n_shell; ++p) {
+    Anchor3& an = anchors[p];
+    const Vec3 x = P3(q, p);
+    Contact3 c = EvalContact(m, x, P3(v, p), an, true, -1);
+    if (!c.touching || c.N == 0.0) {
+      // In the air the anchor follows the particle: a landing sticks where it touches.
+      an.touching = an.sliding = false;
+      an.a = x;
+      continue;
+    }
+    an.touching = true;
+    if (c.stick) {
+      an.sliding = false;
+    } else {
+      // Drag the anchor so that its spring alone carries the kinetic friction force.
+      an.sliding = true;
+      an.a = x + c.ft / td.k_tangent;
+    }
+  }
+}
+
+void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi) {
+  (void)m;
+  HingeEval he = EvalHinge(P3(q, h.a), P3(q, h.i), P3(q, h.j), P3(q, h.k), P3(q, h.b), false);
+  *theta = he.theta;
+  *psi = he.psi;
+}
+
+SphereEnergy ComputeSphereEnergy(const SphereModel& m, const SphereState& s) {
+  SphereEnergy e;
+  for (int d = 0; d < 3 * m.n; ++d) e.kinetic += 0.5 * m.mass[d] * s.v[d] * s.v[d];
+  for (int p = 0; p < m.n; ++p) e.gravity += m.pmass[p] * m.gravity * s.q[3 * p + 2];
+  for (const Link& k : m.links) {
+    const double dl = (P3(s.q, k.j) - P3(s.q, k.i)).norm() - k.rest;
+    e.ring += 0.5 * m.k_stretch * dl * dl;
+  }
+  for (const Hinge& h : m.hinges) {
+    double th, ps;
+    HingeAngles(m, s.q, h, &th, &ps);
+    e.hinge += 0.5 * m.k_in * (th - h.theta0) * (th - h.theta0) + 0.5 * m.k_out * ps * ps;
+  }
+  for (size_t g = 0; g < m.segs.size(); ++g) {
+    const CoilSeg& sg = m.segs[g];
+    const double x = (P3(s.q, sg.j) - P3(s.q, sg.i)).norm();
+    const double dv = x - s.xd[static_cast<int>(g)] - sg.xv0;
+    e.coil += 0.5 * m.cp.k * dv * dv;
+  }
+  const TerrainDef& td = m.scene.terrain;
+  for (int p = 0; p < m.n_shell; ++p) {
+    const double depth = -m.gn.dot(P3(s.q, p));
+    if (depth <= 0) continue;
+    const double ds = td.smooth;
+    e.ground += depth < ds ? td.k * depth * depth * depth / (6 * ds)
+                           : td.k * (0.5 * depth * depth - 0.5 * ds * depth + ds * ds / 6);
+    const Anchor3& an = s.anchors[p];
+    if (an.touching) {
+      Vec3 et = P3(s.q, p) - an.a;
+      et -= m.gn * m.gn.dot(et);
+      e.ground += 0.5 * td.k_tangent * et.squaredNorm();
+    }
+  }
+  return e;
+}
+
+}  // namespace sphere
+}  // namespace smatwin

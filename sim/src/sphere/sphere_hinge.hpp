@@ -1,0 +1,65 @@
+// Ring bending kernel: in-plane and out-of-plane turn at a joint and their gradients.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace smatwin {
+namespace sphere {
+
+// Joint j between neighbours i and k; a and b are the ring points a quarter ring before and
+// after j, which fix the ring's local plane: normal n = (xj - xa) x (xb - xj) / |...|. This
+// reference survives the flat and slightly concave shapes a contracted coil pulls into the
+// ring (the binormal d1 x d2 of the joint itself would flip there).
+//   theta = atan2(n . (d1 x d2), d1 . d2)   signed in-plane turn (2-D twin's angle)
+//   psi   = n . (d2/|d2| - d1/|d1|)          out-of-plane turn (0 for any planar shape and any
+//                                            rigid motion)
+// with d1 = xj - xi, d2 = xk - xj. Gradients in the particle order a, i, j, k, b.
+struct HingeEval {
+  double theta = 0, psi = 0;
+  Eigen::Vector3d gt[5], gp[5];
+};
+
+inline HingeEval EvalHinge(const Eigen::Vector3d& xa, const Eigen::Vector3d& xi,
+                           const Eigen::Vector3d& xj, const Eigen::Vector3d& xk,
+                           const Eigen::Vector3d& xb, bool grad) {
+  using V = Eigen::Vector3d;
+  HingeEval h;
+  const V A = xj - xa, B = xb - xj, d1 = xj - xi, d2 = xk - xj;
+  const V Nv = A.cross(B);
+  const double nl = Nv.norm();
+  const V n = Nv / nl;
+  const V w = d1.cross(d2);
+  const double s = n.dot(w), c = d1.dot(d2);
+  h.theta = std::atan2(s, c);
+  const double l1 = d1.norm(), l2 = d2.norm();
+  const V e1 = d1 / l1, e2 = d2 / l2, u = e2 - e1;
+  h.psi = n.dot(u);
+  if (!grad) return h;
+  const double q = 1.0 / (s * s + c * c), ts = c * q, tc = -s * q;
+  // theta: through d1, d2 and the normal
+  V gd1 = ts * d2.cross(n) + tc * d2;
+  V gd2 = ts * n.cross(d1) + tc * d1;
+  V gN = ts * (w - n * n.dot(w)) / nl;
+  V gA = B.cross(gN), gB = gN.cross(A);
+  h.gt[0] = -gA;
+  h.gt[1] = -gd1;
+  h.gt[2] = gd1 - gd2 + gA - gB;
+  h.gt[3] = gd2;
+  h.gt[4] = gB;
+  // psi
+  V pd1 = -(n - e1 * e1.dot(n)) / l1;
+  V pd2 = (n - e2 * e2.dot(n)) / l2;
+  V pN = (u - n * n.dot(u)) / nl;
+  V pA = B.cross(pN), pB = pN.cross(A);
+  h.gp[0] = -pA;
+  h.gp[1] = -pd1;
+  h.gp[2] = pd1 - pd2 + pA - pB;
+  h.gp[3] = pd2;
+  h.gp[4] = pB;
+  return h;
+}
+
+}  // namespace sphere
+}  // namespace smatwin

@@ -1,0 +1,333 @@
+// Sphere scene reader: the TOML subset of toml.cpp mapped onto SphereScene, strictly checked.
+#include "sphere/sphere_scene.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "toml.hpp"
+
+namespace smatwin {
+namespace sphere {
+namespace {
+
+// Units the planar reader does not know (material constants), same "number unit" form.
+double ParseMaterial(const std::string& text, const std::string& dim, bool* ok) {
+  struct U {
+    const char* dim;
+    const char* name;
+    double scale;
+  };
+  static const U kU[] = {{"pressure", "Pa", 1.0},
+                         {"pressure", "MPa", 1e6},
+                         {"pressure", "GPa", 1e9},
+                         {"density", "kg/m^3", 1.0},
+                         {"density", "g/cm^3", 1e3}};
+  *ok = false;
+  const char* s = text.c_str();
+  char* end = nullptr;
+  double x = std::strtod(s, &end);
+  if (end == s || !std::isfinite(x) || *end != ' ') return 0.0;
+  std::string unit(end + 1);
+  for (const U& u : kU)
+    if (dim == u.dim && unit == u.name) return *ok = true, x * u.scale;
+  return 0.0;
+}
+
+const char* Example(const std::string& dim) {
+  if (dim == "length") return "\"45 mm\"";
+  if (dim == "time") return "a duration like \"1 ms\"";
+  if (dim == "mass") return "\"0.05 g\"";
+  if (dim == "force") return "\"600 mN\"";
+  if (dim == "force_rate") return "\"600 mN/s\"";
+  if (dim == "stiffness") return "\"50 N/m\"";
+  if (dim == "damping") return "\"0.1 N*s/m\"";
+  if (dim == "bend_damping") return "\"1e-6 N*m*s/rad\"";
+  if (dim == "angle") return "\"10 deg\"";
+  if (dim == "accel") return "\"9.81 m/s^2\"";
+  if (dim == "velocity") return "\"20 m/s\"";
+  if (dim == "rate") return "\"20 1/s\"";
+  if (dim == "pressure") return "\"200 GPa\"";
+  if (dim == "density") return "\"7850 kg/m^3\"";
+  return "a quantity";
+}
+
+class Reader {
+ public:
+  explicit Reader(const TomlDoc& doc) : doc_(doc) {}
+
+  [[noreturn]] void Fail(const std::string& key, const std::string& msg) const {
+    auto it = doc_.values.find(key);
+    int line = it == doc_.values.end() ? 0 : it->second.line;
+    throw std::runtime_error(doc_.file + ":" + std::to_string(line) + ": " + key + ": " + msg);
+  }
+  const TomlValue* Get(const std::string& key) {
+    auto it = doc_.values.find(key);
+    if (it == doc_.values.end()) return nullptr;
+    used_.insert(key);
+    return &it->second;
+  }
+  void Quantity(const std::string& key, const std::string& dim, double* out, double lo = -1e300,
+                double hi = 1e300) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    std::string expect = std::string("expected ") + Example(dim);
+    if (v->kind != TomlValue::Kind::kString) Fail(key, expect);
+    bool ok = false;
+    double x = dim == "pressure" || dim == "density" ? ParseMaterial(v->str, dim, &ok)
+                                                     : ParseQuantity(v->str, dim, &ok);
+    if (!ok) Fail(key, expect + ", got \"" + v->str + "\"");
+    if (!(x >= lo && x <= hi)) Fail(key, "value \"" + v->str + "\" is out of range");
+    *out = x;
+  }
+  void Number(const std::string& key, double* out, double lo, double hi) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kNumber) Fail(key, "expected a plain number");
+    if (!(v->num >= lo && v->num <= hi))
+      Fail(key, "value " + std::to_string(v->num) + " is out of range [" + std::to_string(lo) +
+                    ", " + std::to_string(hi) + "]");
+    *out = v->num;
+  }
+  void Integer(const std::string& key, int* out, int lo, int hi) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kNumber || !v->is_integer) Fail(key, "expected an integer");
+    if (v->num < lo || v->num > hi)
+      Fail(key, "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
+    *out = static_cast<int>(v->num);
+  }
+  void Bool(const std::string& key, bool* out) {
+    const TomlValue* v = Get(key);
+    if (!v) return;
+    if (v->kind != TomlValue::Kind::kBool) Fail(key, "expected true or false");
+    *out = v->boolean;
+  }
+  bool String(const std::string& key, std::string* out) {
+    const TomlValue* v = Get(key);
+    if (!v) return false;
+    if (v->kind != TomlValue::Kind::kString) Fail(key, "expected a string");
+    *out = v->str;
+    return true;
+  }
+  void CheckAllUsed() const {
+    static const std::set<std::string> kTables = {"scene",   "robot", "rings",  "coils",
+                                                  "terrain", "drive", "options"};
+    for (const auto& t : doc_.tables)
+      if (!kTables.count(t))
+        throw std::runtime_error(doc_.file + ": unknown table [" + t +
+                                 "] (a sphere scene has scene, robot, rings, coils, terrain, "
+                                 "drive, options)");
+    for (const auto& kv : doc_.values)
+      if (!used_.count(kv.first)) Fail(kv.first, "unknown key");
+  }
+
+ private:
+  const TomlDoc& doc_;
+  std::set<std::string> used_;
+};
+
+TomlDoc ReadDoc(const std::string& text, const std::string& path,
+                const std::vector<std::string>& overrides) {
+  TomlDoc doc = ParseToml(text, path);
+  for (const std::string& o : overrides) {
+    TomlDoc od = ParseToml(o + "\n", "--set " + o);
+    for (auto& kv : od.values) {
+      std::string table = kv.first.substr(0, kv.first.find('.'));
+      bool known = false;
+      for (const auto& t : doc.tables) known = known || t == table;
+      if (!known) doc.tables.push_back(table);
+      doc.values[kv.first] = kv.second;
+    }
+  }
+  return doc;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error(path + ": cannot open scene file");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+bool ParseOctant(const std::string& s, int out[3]) {
+  if (s.size() < 4 || s[0] != 'S') return false;
+  size_t k = 1;
+  for (int a = 0; a < 3; ++a) {
+    int sign = 1;
+    if (k < s.size() && s[k] == '-') sign = -1, ++k;
+    if (k >= s.size() || s[k] != '1') return false;
+    out[a] = sign;
+    ++k;
+  }
+  return k == s.size();
+}
+
+std::string OctantName(const int o[3]) {
+  std::string s = "S";
+  for (int a = 0; a < 3; ++a) s += o[a] < 0 ? "-1" : "1";
+  return s;
+}
+
+bool IsSphereSceneFile(const std::string& path, const std::vector<std::string>& overrides) {
+  TomlDoc doc = ReadDoc(ReadFile(path), path, overrides);
+  auto it = doc.values.find("robot.kind");
+  return it != doc.values.end() && it->second.kind == TomlValue::Kind::kString &&
+         it->second.str == "sphere";
+}
+
+SphereScene ParseSphereScene(const std::string& text, const std::string& path,
+                             const std::vector<std::string>& overrides) {
+  TomlDoc doc = ReadDoc(text, path, overrides);
+  Reader r(doc);
+  SphereScene sc;
+  sc.path = path;
+  r.String("scene.name", &sc.name);
+
+  std::string s;
+  if (!r.String("robot.kind", &s))
+    throw std::runtime_error(path + ": robot.kind: missing (\"sphere\" for this reader)");
+  if (s != "sphere") r.Fail("robot.kind", "expected \"sphere\", got \"" + s + "\"");
+  if (r.String("robot.start_octant", &s) && !ParseOctant(s, sc.robot.octant))
+    r.Fail("robot.start_octant",
+           "expected an octant label like \"S111\" or \"S-1-11\", got \"" + s + "\"");
+  r.Quantity("robot.start_yaw", "angle", &sc.robot.yaw, -7.0, 7.0);
+  r.Quantity("robot.x", "length", &sc.robot.x, -10.0, 10.0);
+  r.Quantity("robot.y", "length", &sc.robot.y, -10.0, 10.0);
+  r.Quantity("robot.lift", "length", &sc.robot.lift, -0.005, 1.0);
+
+  RingsDef& rg = sc.rings;
+  r.Integer("rings.particles", &rg.particles, 16, 128);
+  if (rg.particles % 8 != 0)
+    r.Fail("rings.particles", "must be a multiple of 8 (axial and 45-degree points are particles)");
+  r.Quantity("rings.radius", "length", &rg.radius, 5e-3, 1.0);
+  r.Quantity("rings.mass", "mass", &rg.mass, 1e-6, 1.0);
+  r.Quantity("rings.thickness", "length", &rg.thickness, 1e-6, 5e-3);
+  r.Quantity("rings.density", "density", &rg.density, 100.0, 3e4);
+  r.Quantity("rings.young", "pressure", &rg.young, 1e6, 1e13);
+  r.Quantity("rings.shear", "pressure", &rg.shear, 1e5, 1e13);
+  r.Quantity("rings.k_stretch", "stiffness", &rg.k_stretch, 1.0, 1e9);
+  r.Quantity("rings.b_stretch", "damping", &rg.b_stretch, 0.0, 1e4);
+  r.Quantity("rings.b_bend", "bend_damping", &rg.b_bend, 0.0, 10.0);
+  r.Number("rings.out_of_plane", &rg.out_of_plane, 0.0, 100.0);
+  // The strip must be wider than thick (the width follows from the mass).
+  const double width = rg.mass / 3.0 / (rg.density * 2.0 * M_PI * rg.radius * rg.thickness);
+  if (width < rg.thickness)
+    r.Fail(doc.has("rings.thickness") ? "rings.thickness" : "rings.mass",
+           "the strip would be " + std::to_string(width * 1e3) + " mm wide, narrower than thick");
+
+  CoilDef& co = sc.coils;
+  co.d_on = co.d_off = 0.600;  // BMX200
+  co.f_max = 0.600;
+  r.Integer("coils.segments", &co.segments, 1, 8);
+  r.Quantity("coils.inner_mass", "mass", &co.inner_mass, 1e-7, 1.0);
+  r.Quantity("coils.centre_mass", "mass", &co.centre_mass, 1e-7, 1.0);
+  r.Quantity("coils.k", "stiffness", &co.k, 1e-6, 1e7);
+  r.Quantity("coils.b", "damping", &co.b, 0.0, 1e4);
+  r.Quantity("coils.c", "damping", &co.c, 1e-6, 1e6);
+  r.Quantity("coils.k_memory", "stiffness", &co.k_memory, 0.0, 1e7);
+  r.Quantity("coils.slider_limit", "force", &co.slider_limit, 0.0, 1e6);
+  r.Number("coils.max_contraction", &co.max_contraction, 0.0, 0.95);
+  r.Bool("coils.contraction_stop", &co.contraction_stop);
+  r.Bool("coils.extension_stop", &co.extension_stop);
+  if (r.String("coils.cold", &s)) {
+    if (s == "free")
+      co.cold = ColdMode::kFree;
+    else if (s == "hold")
+      co.cold = ColdMode::kHold;
+    else if (s == "recover")
+      co.cold = ColdMode::kRecover;
+    else
+      r.Fail("coils.cold", "expected \"recover\", \"free\" or \"hold\", got \"" + s + "\"");
+  }
+  if (r.String("coils.active", &s)) {
+    if (s == "parallel")
+      co.active = ActiveForce::kParallel;
+    else if (s == "dashpot")
+      co.active = ActiveForce::kDashpot;
+    else
+      r.Fail("coils.active", "expected \"parallel\" or \"dashpot\", got \"" + s + "\"");
+  }
+  r.Quantity("coils.d_on", "force_rate", &co.d_on, 0.0, 1e3);
+  r.Quantity("coils.d_off", "force_rate", &co.d_off, 0.0, 1e3);
+  r.Quantity("coils.f_max", "force", &co.f_max, 0.0, 1e3);
+
+  TerrainDef& te = sc.terrain;
+  if (r.String("terrain.kind", &s)) {
+    if (s == "flat")
+      te.kind = TerrainKind::kFlat;
+    else if (s == "slope")
+      te.kind = TerrainKind::kSlope;
+    else
+      r.Fail("terrain.kind",
+             "expected flat or slope (the sphere's ground is a plane), got \"" + s + "\"");
+  }
+  r.Quantity("terrain.slope", "angle", &te.slope, -1.2, 1.2);
+  r.Quantity("terrain.k", "stiffness", &te.k, 1.0, 1e8);
+  r.Quantity("terrain.b", "damping", &te.b, 0.0, 1e5);
+  r.Number("terrain.mu_static", &te.mu_static, 0.0, 10.0);
+  r.Number("terrain.mu_kinetic", &te.mu_kinetic, 0.0, 10.0);
+  r.Quantity("terrain.k_tangent", "stiffness", &te.k_tangent, 1.0, 1e8);
+  r.Quantity("terrain.b_tangent", "damping", &te.b_tangent, 0.0, 1e5);
+  r.Quantity("terrain.smooth", "length", &te.smooth, 0.0, 1e-2);
+  if (te.mu_kinetic > te.mu_static)
+    r.Fail("terrain.mu_kinetic", "must not exceed terrain.mu_static");
+  if (te.kind == TerrainKind::kSlope && !doc.has("terrain.slope"))
+    r.Fail("terrain.kind", "slope terrain needs terrain.slope");
+  if (te.kind == TerrainKind::kFlat && doc.has("terrain.slope") && te.slope != 0.0)
+    r.Fail("terrain.slope", "a slope needs terrain.kind = \"slope\"");
+
+  DriveDef& dr = sc.drive;
+  if (!r.String("drive.table", &dr.table))
+    throw std::runtime_error(path + ": drive.table: missing (a compiled v1 table, .bin)");
+  if (!r.String("drive.pattern", &dr.pattern))
+    throw std::runtime_error(path + ": drive.pattern: missing (a pattern name in the table)");
+  r.Quantity("drive.settle", "time", &dr.settle, 0.0, 100.0);
+  r.Quantity("drive.duration", "time", &dr.duration, 1e-3, 1e5);
+
+  OptionsDef& op = sc.options;
+  if (r.String("options.integrator", &s)) {
+    if (!ParseIntegrator(s, &op.integrator))
+      r.Fail("options.integrator", "expected \"implicit_euler\", got \"" + s + "\"");
+    if (op.integrator != Integrator::kImplicitEuler)
+      r.Fail("options.integrator",
+             "the sphere integrates implicit_euler only: the steel rings' stretch (E A / l, "
+             "about 1e7 N/m) needs dt below 1e-6 s explicitly (docs/model-sphere.md)");
+  }
+  r.Quantity("options.dt", "time", &op.dt, 1e-7, 0.1);
+  r.Quantity("options.newton_tol", "length", &op.newton_tol, 1e-15, 1e-3);
+  r.Integer("options.newton_max_iter", &op.newton_max_iter, 1, 100);
+  r.Integer("options.newton_split", &op.newton_split, 0, 7);
+  r.Integer("options.newton_linesearch", &op.newton_linesearch, 0, 30);
+  r.Integer("options.newton_freeze", &op.newton_freeze, 1, 100);
+  r.Bool("options.exact_hessian", &op.exact_hessian);
+  if (r.String("options.fidelity", &s)) {
+    if (!ParseFidelity(s, &op.fidelity) || op.fidelity == Fidelity::kLumped)
+      r.Fail("options.fidelity",
+             "expected \"full\" or \"pwm_average\" (lumped coils are not built for the sphere), "
+             "got \"" +
+                 s + "\"");
+  }
+  r.Quantity("options.gravity", "accel", &op.gravity, 0.0, 100.0);
+  r.Bool("options.friction", &op.friction);
+  r.Bool("options.guard", &op.guard);
+  r.Quantity("options.max_penetration", "length", &op.max_penetration, 1e-6, 1.0);
+  r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
+  r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
+  r.Quantity("options.settle_drag", "rate", &op.settle_drag, 0.0, 1e4);
+  r.CheckAllUsed();
+  return sc;
+}
+
+SphereScene LoadSphereScene(const std::string& path, const std::vector<std::string>& overrides) {
+  return ParseSphereScene(ReadFile(path), path, overrides);
+}
+
+}  // namespace sphere
+}  // namespace smatwin

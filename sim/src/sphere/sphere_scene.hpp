@@ -1,0 +1,63 @@
+// Scene of the spherical robot (three orthogonal spring-steel rings, 22 coils): plain data, SI.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "scene.hpp"
+
+namespace smatwin {
+namespace sphere {
+
+// The three great-circle rings C1 (x-y plane), C2 (z-x), C3 (y-z), a spring-steel strip each.
+struct RingsDef {
+  int particles = 32;         // per ring, a multiple of 8 (axial and 45-degree points)
+  double radius = 0.045;      // m
+  double mass = 2.5e-3;       // kg, all three rings (docs/model-sphere.md: the mass split)
+  double thickness = 0.1e-3;  // m, strip thickness t (radial); the width follows from the mass
+  double density = 7850.0;    // kg/m^3, spring steel
+  double young = 200e9;       // Pa
+  double shear = 77e9;        // Pa
+  double k_stretch = -1.0;    // N/m between neighbours; < 0: E A / l (the steel's own)
+  double b_stretch = 0.0;     // N*s/m
+  double b_bend = 0.0;        // N*m*s/rad, bending loss (off: steel; implicit Euler damps)
+  double out_of_plane = 1.0;  // scale on the calibrated out-of-plane stiffness (0: isotropic
+                              // hinge only, the failure mode the anisotropy test shows)
+};
+
+// Placement: the octant facing the ground at the start, and a yaw about the ground normal.
+struct RobotDef {
+  int octant[3] = {1, 1, 1};  // S111
+  double yaw = 0.0;           // rad; 0: the body x axis projects onto world +x
+  double x = 0.0, y = 0.0;    // m, centre position along the ground
+  double lift = 0.0;          // m, gap between the lowest particle and the ground
+};
+
+struct SphereScene {
+  std::string name;
+  std::string path;
+  RingsDef rings;
+  CoilDef coils;       // BMX200 defaults set by the reader (600 mN, 600 mN/s)
+  TerrainDef terrain;  // kind flat or slope only; slope rises toward +x
+  DriveDef drive;
+  OptionsDef options;  // implicit_euler only; fidelity full or pwm_average
+  RobotDef robot;
+};
+
+// True when the scene file has `[robot] kind = "sphere"` (main.cpp dispatches on it). Reads
+// only the TOML; throws on TOML syntax errors.
+bool IsSphereSceneFile(const std::string& path, const std::vector<std::string>& overrides = {});
+
+// Strict reader: unknown keys or tables, wrong units, values out of range are errors naming
+// "file:line: key: message". Throws std::runtime_error.
+SphereScene ParseSphereScene(const std::string& text, const std::string& path,
+                             const std::vector<std::string>& overrides = {});
+SphereScene LoadSphereScene(const std::string& path,
+                            const std::vector<std::string>& overrides = {});
+
+// "S1-11" <-> {1,-1,1}; false on a malformed label.
+bool ParseOctant(const std::string& s, int out[3]);
+std::string OctantName(const int o[3]);
+
+}  // namespace sphere
+}  // namespace smatwin

@@ -1,0 +1,445 @@
+// Sphere run loop: settle, drive intervals from the player, backward Euler with Newton, metrics.
+#include "sphere/sphere_sim.hpp"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "scene.hpp"
+#include "sim.hpp"
+
+namespace smatwin {
+namespace sphere {
+namespace {
+
+std::string Fmt(double x) {
+  std::ostringstream o;
+  o.precision(4);
+  o << x;
+  return o.str();
+}
+
+Vec3 Com(const SphereModel& m, const Vec& q) {
+  Vec3 c = Vec3::Zero();
+  double mt = 0;
+  for (int p = 0; p < m.n; ++p) {
+    c += m.pmass[p] * P3(q, p);
+    mt += m.pmass[p];
+  }
+  return c / mt;
+}
+
+// Body orientation (body -> world) from the axial points: the rotation nearest to the three
+// diameters (polar decomposition by SVD).
+Mat3 BodyRotation(const SphereModel& m, const Vec& q) {
+  Mat3 A;
+  for (int k = 0; k < 3; ++k) A.col(k) = P3(q, m.axial[2 * k]) - P3(q, m.axial[2 * k + 1]);
+  Eigen::JacobiSVD<Mat3> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 U = svd.matrixU(), V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+  return U * V.transpose();
+}
+
+}  // namespace
+
+SphereSimulator::SphereSimulator(const SphereScene& scene, const std::string& tables_dir)
+    : scene_(scene) {
+  SceneDef tmp;  // ResolveTable reads only the path and drive.table
+  tmp.path = scene.path;
+  tmp.drive = scene.drive;
+  table_path_ = ResolveTable(tmp, tables_dir);
+  drive_.Load(table_path_, scene_.drive.pattern, scene_.options.fidelity == Fidelity::kPwmAverage,
+              scene_.options.guard);
+  model_ = CompileSphere(scene_, drive_.channel_names(), drive_.driven());
+}
+
+SphereSimulator::SphereSimulator(const SphereScene& scene,
+                                 const std::vector<std::string>& channel_names,
+                                 const std::vector<bool>& driven)
+    : scene_(scene) {
+  model_ = CompileSphere(scene_, channel_names, driven);
+}
+
+Vec3 SphereSimulator::CenterOfMass() const { return Com(model_, s_.q); }
+
+Pose SphereSimulator::CurrentPose() const {
+  const SphereModel& m = model_;
+  Pose p;
+  Mat3 Rb = BodyRotation(m, s_.q);
+  p.q = Eigen::Quaterniond(Rb);
+  p.down_body = Rb.transpose() * Vec3(0, 0, -1);
+  for (int a = 0; a < 3; ++a) p.octant[a] = p.down_body[a] >= 0 ? 1 : -1;
+  const double tol = 0.5e-3;
+  auto touches = [&](int idx) { return idx >= 0 && Gap(m, P3(s_.q, idx)) <= tol; };
+  const int* o = p.octant;
+  const bool mids = touches(m.PointAt(o[0], o[1], 0)) && touches(m.PointAt(o[0], 0, o[2])) &&
+                    touches(m.PointAt(0, o[1], o[2]));
+  bool axial = false;
+  for (int k = 0; k < 6; ++k) axial = axial || touches(m.axial[k]);
+  p.three_point = mids && !axial;
+  for (const SphereCoil& c : m.coils)
+    if (!c.chord && touches(c.end0)) p.contacts.push_back(c.name);
+  for (int q = 0; q < m.n_shell; ++q) p.contact_particles += Gap(m, P3(s_.q, q)) <= 0.0;
+  return p;
+}
+
+void SphereSimulator::ForceAt(double tau, Vec& out) const {
+  const double fmax = model_.cp.f_max;
+  for (int c = 0; c < F0_.size(); ++c) out[c] = std::clamp(F0_[c] + rate_[c] * tau, 0.0, fmax);
+}
+
+void SphereSimulator::Record() {
+  if (!record_ || s_.t + 1e-12 < next_frame_) return;
+  res_.traj.push_back(s_.t);
+  for (int d = 0; d < 3 * model_.n; ++d) res_.traj.push_back(s_.q[d]);
+  next_frame_ += scene_.options.traj_interval;
+}
+
+void SphereSimulator::SampleEnergy() {
+  SphereEnergy e = ComputeSphereEnergy(model_, s_);
+  res_.energy_t.push_back(s_.t - scene_.drive.settle);
+  res_.energy_kinetic.push_back(e.kinetic);
+  res_.energy_gravity.push_back(e.gravity);
+  res_.energy_elastic.push_back(e.elastic());
+}
+
+void SphereSimulator::Begin(bool record_traj) {
+  const SphereModel& m = model_;
+  const OptionsDef& op = scene_.options;
+  res_ = SphereResult();
+  res_.table_crc = table_path_.empty() ? 0 : drive_.table_crc();
+  res_.particles = m.n;
+  res_.coils = static_cast<int>(m.coils.size());
+  res_.segments = static_cast<int>(m.segs.size());
+  const int nd = 3 * m.n, nc = res_.coils, ns = res_.segments;
+  for (Vec* v : {&f_, &r_, &dv_, &dv1_, &vk_, &v1_, &qk_}) v->setZero(nd);
+  xd_new_.setZero(ns);
+  for (Vec* v : {&F1_, &F0_, &rate_}) v->setZero(nc);
+  base_.assign(m.jac.x.size(), 0.0);
+  for (int p = 0; p < m.n; ++p) {
+    const int* b = &m.slot_base[3 * m.blk[static_cast<size_t>(p) * m.n + p]];
+    for (int c = 0; c < 3; ++c) base_[b[c] + c] = m.pmass[p];
+  }
+  jx_ = base_;
+  jcur_ = base_;
+  jalt_ = base_;
+  seg_mode_.assign(ns, 0);
+  stick_mode_.assign(m.n_shell, 0);
+  if (!analyzed_) {
+    ldl_.Analyze(m.jac);
+    analyzed_ = true;
+  }
+  s_ = InitialSphereState(m);
+  for (SphereState& b : backup_) b = s_;
+  record_ = record_traj;
+  started_ = stopped_ = false;
+  next_frame_ = 0;
+  clearance_max_ = zmax_ = -1e9;
+  penetration_steps_ = 0;
+  worst_correction_ = 0;
+  res_.traj_cols = 1 + nd;
+  res_.energy_t.reserve(static_cast<size_t>(scene_.drive.duration / 0.01) + 4);
+  for (auto* v : {&res_.energy_kinetic, &res_.energy_gravity, &res_.energy_elastic})
+    v->reserve(res_.energy_t.capacity());
+  if (record_traj)
+    res_.traj.reserve(
+        (static_cast<size_t>((scene_.drive.settle + scene_.drive.duration) / op.traj_interval) +
+         4) *
+        (1 + nd));
+  Record();
+  t0_ = std::chrono::steady_clock::now();
+  if (scene_.drive.settle > 0.0) {
+    std::array<double, SMA_MAX_CHANNELS> off{};
+    Advance(scene_.drive.settle, off, false);
+  }
+  started_ = true;
+  com0_ = Com(m, s_.q);
+  zmax_ = com0_.z();
+  rot0_ = BodyRotation(m, s_.q);
+  res_.start = CurrentPose();
+}
+
+bool SphereSimulator::Advance(double dur, const std::array<double, SMA_MAX_CHANNELS>& on,
+                              bool step_start) {
+  const SphereModel& m = model_;
+  const OptionsDef& op = scene_.options;
+  const int nc = res_.coils, ns = res_.segments;
+  if (stopped_ || dur <= 0) return !stopped_;
+  drag_ = started_ ? 0.0 : op.settle_drag;
+  if (started_ && step_start) SampleEnergy();
+  for (int c = 0; c < nc; ++c) {
+    const int ch = m.coils[c].channel;
+    const double u = ch >= 0 ? on[ch] : 0.0;
+    F0_[c] = s_.force[c];
+    rate_[c] = m.cp.d_on * u - m.cp.d_off * (1.0 - u);
+  }
+  const int nsteps = std::max(1, static_cast<int>(std::ceil(dur / op.dt - 1e-9)));
+  const double h = dur / nsteps;
+  const double t_iv = s_.t;
+  for (int k = 0; k < nsteps; ++k) {
+    tau_ = k * h;
+    const bool ok = StepSplit(h, 0);
+    ++res_.steps;
+    s_.t = t_iv + (k + 1) * h;
+    if (!ok) {
+      ++res_.newton_fail;
+      worst_correction_ = std::max(worst_correction_, last_correction_);
+    }
+    for (int g = 0; g < ns; ++g) {
+      if (m.cp.stop_lo && s_.xd[g] < 0.0) s_.xd[g] = 0.0;
+      if (m.cp.stop_hi && s_.xd[g] > m.segs[g].xd0) s_.xd[g] = m.segs[g].xd0;
+    }
+    SphereUpdateAnchors(m, s_.q, s_.v, s_.anchors);
+    if (!s_.q.allFinite() || !s_.v.allFinite()) {
+      res_.valid = false;
+      res_.warnings.push_back("NaN in the state at t = " + Fmt(s_.t) + " s: run stopped");
+      stopped_ = true;
+      break;
+    }
+    const double vmax = s_.v.lpNorm<Eigen::Infinity>();
+    if (vmax > op.max_speed) {
+      res_.valid = false;
+      res_.warnings.push_back("blow-up: a particle reached " + Fmt(vmax) + " m/s at t = " +
+                              Fmt(s_.t) + " s (limit " + Fmt(op.max_speed) + " m/s): run stopped");
+      stopped_ = true;
+      break;
+    }
+    double clearance = 1e9;
+    for (int p = 0; p < m.n_shell; ++p) clearance = std::min(clearance, Gap(m, P3(s_.q, p)));
+    res_.max_penetration_mm = std::max(res_.max_penetration_mm, -1e3 * clearance);
+    if (-clearance > op.max_penetration) ++penetration_steps_;
+    if (started_) {
+      clearance_max_ = std::max(clearance_max_, clearance);
+      zmax_ = std::max(zmax_, Com(m, s_.q).z());
+    }
+    Record();
+  }
+  ForceAt(dur, s_.force);
+  for (int c = 0; c < nc; ++c)
+    res_.max_coil_force_mN = std::max(res_.max_coil_force_mN, 1e3 * s_.force[c]);
+  return !stopped_;
+}
+
+SphereResult SphereSimulator::Run(bool record_traj) {
+  Begin(record_traj);
+  drive_.Start();
+  const double t_end = scene_.drive.settle + scene_.drive.duration;
+  DriveInterval pending;
+  bool have_pending = false;
+  while (!stopped_ && s_.t < t_end - 1e-12) {
+    DriveInterval iv = have_pending ? pending : drive_.Next();
+    have_pending = false;
+    while (s_.t + iv.duration < t_end - 1e-12) {
+      DriveInterval nx = drive_.Next();
+      if (nx.on == iv.on && !nx.step_start) {
+        iv.duration += nx.duration;
+      } else {
+        pending = nx;
+        have_pending = true;
+        break;
+      }
+    }
+    const double dur = std::min(iv.duration, t_end - s_.t);
+    if (dur <= 0) break;
+    Advance(dur, iv.on, iv.step_start);
+  }
+  return Finish();
+}
+
+SphereResult SphereSimulator::Finish() {
+  const SphereModel& m = model_;
+  const OptionsDef& op = scene_.options;
+  res_.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  SampleEnergy();
+  if (!table_path_.empty())
+    for (auto& w : drive_.TakeWarnings()) res_.warnings.push_back(w);
+  if (res_.newton_fail)
+    res_.warnings.push_back("Newton did not converge to options.newton_tol in " +
+                            std::to_string(res_.newton_fail) + " of " + std::to_string(res_.steps) +
+                            " steps (largest correction left " + Fmt(1e6 * worst_correction_) +
+                            " um)");
+  if (penetration_steps_)
+    res_.warnings.push_back("penetration beyond " + Fmt(1e3 * op.max_penetration) + " mm in " +
+                            std::to_string(penetration_steps_) + " steps (max " +
+                            Fmt(res_.max_penetration_mm) + " mm)");
+  res_.sim_s = s_.t - scene_.drive.settle;
+  const Vec3 c1 = Com(m, s_.q);
+  const Vec3 dc = c1 - com0_;
+  for (int a = 0; a < 3; ++a) {
+    res_.com_start[a] = com0_[a];
+    res_.com_end[a] = c1[a];
+    res_.disp_mm[a] = 1e3 * dc[a];
+  }
+  res_.distance_mm = 1e3 * dc.x();
+  res_.horizontal_mm = 1e3 * std::hypot(dc.x(), dc.y());
+  res_.climb_mm = 1e3 * dc.dot(m.gt1);
+  res_.rise_mm = 1e3 * dc.z();
+  res_.jump_height_mm = 1e3 * std::max(0.0, zmax_ - com0_.z());
+  res_.clearance_mm = 1e3 * std::max(0.0, clearance_max_);
+  res_.end = CurrentPose();
+  Eigen::AngleAxisd rel(BodyRotation(m, s_.q) * rot0_.transpose());
+  res_.rotation_deg = rel.angle() * 180.0 / M_PI;
+  res_.coil_len_end.clear();
+  res_.coil_len_natural.clear();
+  for (const SphereCoil& c : m.coils) {
+    double len = 0;
+    for (int g = c.seg0; g < c.seg0 + c.nseg; ++g)
+      len += (P3(s_.q, m.segs[g].j) - P3(s_.q, m.segs[g].i)).norm();
+    res_.coil_len_end.push_back(len);
+    res_.coil_len_natural.push_back(c.length);
+  }
+  if (!res_.valid)
+    res_.warnings.push_back("metrics are not results: the run was stopped by numerical trouble");
+  return res_;
+}
+
+bool SphereSimulator::StepImplicit(double h) {
+  const SphereModel& m = model_;
+  const OptionsDef& op = scene_.options;
+  const int nd = 3 * m.n;
+  SphereState& s = s_;
+  ForceAt(tau_ + h, F1_);
+  SphereForceOut out;
+  out.f = &f_;
+  out.xd_new = &xd_new_;
+  out.h = h;
+  out.drag = drag_;
+  out.seg_mode = &seg_mode_;
+  out.stick_mode = &stick_mode_;
+  // r(v) = M (v - v_n) - h f(q_n + h v, v); with `jac` also its Jacobian (into jx_).
+  auto eval = [&](const Vec& v, Vec& r, bool jac) {
+    qk_ = s.q + h * v;
+    out.jac = jac ? &jx_ : nullptr;
+    if (jac) std::copy(base_.begin(), base_.end(), jx_.begin());
+    SphereForces(m, qk_, v, s.xd, F1_, s.anchors, op.friction, out);
+    ++res_.force_evals;
+    for (int d = 0; d < nd; ++d) r[d] = m.mass[d] * (v[d] - s.v[d]) - h * f_[d];
+    return r.norm();
+  };
+  Csc& J = const_cast<Csc&>(m.jac);
+  auto factor = [&](std::vector<double>& values) {
+    J.x.swap(values);
+    bool ok = ldl_.Factor(J);
+    J.x.swap(values);
+    ++res_.factorizations;
+    return ok;
+  };
+  auto direction = [&]() {
+    for (int d = 0; d < nd; ++d) dv_[d] = -r_[d];
+    ldl_.Solve(dv_.data());
+    return dv_.allFinite();
+  };
+  // The planar twin's modified Newton (integrators.cpp): factor reused while no non-smooth
+  // branch changes, branch prediction at kinks, backtracking on |r|, frozen branches late.
+  vk_ = s.v;
+  out.freeze = false;
+  double rnorm = eval(vk_, r_, true);
+  jcur_.swap(jx_);
+  bool jcur_valid = true;
+  uint64_t cur_modes = out.modes, factored_modes = 0;
+  auto factor_at_vk = [&]() {
+    if (!jcur_valid) {
+      eval(vk_, r_, true);
+      jcur_.swap(jx_);
+      jcur_valid = true;
+    }
+    factored_modes = cur_modes;
+    return factor(jcur_);
+  };
+  bool converged = false;
+  double rn = 0.0;
+  auto trial = [&](double alpha) {
+    v1_ = vk_ + alpha * dv_;
+    rn = eval(v1_, dv1_, false);
+    return rn < (1.0 - 1e-4 * alpha) * rnorm;
+  };
+  for (int it = 0; it < op.newton_max_iter; ++it) {
+    ++res_.newton_iters;
+    out.freeze = it + 1 >= op.newton_freeze;
+    bool fresh = false;
+    if (it == 0 || cur_modes != factored_modes) {
+      if (!factor_at_vk()) return false;
+      fresh = true;
+    }
+    if (!direction()) return false;
+    double step = h * dv_.lpNorm<Eigen::Infinity>();
+    if (it > 0 && step <= op.newton_tol) {
+      vk_ += dv_;
+      converged = true;
+      break;
+    }
+    bool ok = trial(1.0);
+    if (!ok && !fresh) {
+      if (!factor_at_vk()) return false;
+      if (!direction()) return false;
+      step = h * dv_.lpNorm<Eigen::Infinity>();
+      ok = trial(1.0);
+    }
+    if (!ok && out.modes != cur_modes) {
+      uint64_t alt_modes = out.modes;
+      eval(v1_, dv1_, true);
+      jalt_.swap(jx_);
+      if (!factor(jalt_)) return false;
+      factored_modes = alt_modes;
+      if (!direction()) return false;
+      step = h * dv_.lpNorm<Eigen::Infinity>();
+      ok = trial(1.0);
+    }
+    double alpha = 1.0;
+    for (int ls = 0; !ok && ls < op.newton_linesearch; ++ls) {
+      alpha *= 0.5;
+      ok = trial(alpha);
+    }
+    vk_ = v1_;
+    r_ = dv1_;
+    jcur_valid = false;
+    cur_modes = out.modes;
+    rnorm = rn;
+    last_correction_ = step;
+    if (ok && step <= op.newton_tol) {
+      converged = true;
+      break;
+    }
+  }
+  // Dashpot lengths consistent with the accepted end-of-step state.
+  out.jac = nullptr;
+  qk_ = s.q + h * vk_;
+  SphereForces(m, qk_, vk_, s.xd, F1_, s.anchors, op.friction, out);
+  s.v = vk_;
+  s.q += h * s.v;
+  s.xd = xd_new_;
+  return converged;
+}
+
+bool SphereSimulator::StepSplit(double h, int depth) {
+  const SphereModel& m = model_;
+  SphereState& b = backup_[depth];
+  b.q = s_.q;
+  b.v = s_.v;
+  b.xd = s_.xd;
+  b.anchors = s_.anchors;
+  if (StepImplicit(h)) return true;
+  if (depth >= scene_.options.newton_split || depth + 1 >= 8) return false;
+  ++res_.step_splits;
+  s_.q = b.q;
+  s_.v = b.v;
+  s_.xd = b.xd;
+  s_.anchors = b.anchors;
+  const double tau0 = tau_;
+  bool ok = StepSplit(0.5 * h, depth + 1);
+  for (size_t g = 0; g < m.segs.size(); ++g) {
+    const int k = static_cast<int>(g);
+    if (m.cp.stop_lo && s_.xd[k] < 0.0) s_.xd[k] = 0.0;
+    if (m.cp.stop_hi && s_.xd[k] > m.segs[g].xd0) s_.xd[k] = m.segs[g].xd0;
+  }
+  SphereUpdateAnchors(m, s_.q, s_.v, s_.anchors);
+  tau_ = tau0 + 0.5 * h;
+  ok = StepSplit(0.5 * h, depth + 1) && ok;
+  tau_ = tau0;
+  return ok;
+}
+
+}  // namespace sphere
+}  // namespace smatwin
