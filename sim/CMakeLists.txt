@@ -11,9 +11,15 @@ target_compile_options(smatwin_core PRIVATE -Wall -Wextra -Werror -Wshadow)
 # The twin is a hot loop: optimise it whatever the preset's build type.
 target_compile_options(smatwin_core PRIVATE -O2)
 
+# The spherical robot (three steel rings, 22 coils) on the same drive and solver pieces.
+add_library(smatwin_sphere STATIC src/sphere/sphere_scene.cpp src/sphere/sphere_model.cpp
+  src/sphere/sphere_forces.cpp src/sphere/sphere_sim.cpp src/sphere/sphere_cli.cpp)
+target_link_libraries(smatwin_sphere PUBLIC smatwin_core)
+target_compile_options(smatwin_sphere PRIVATE -Wall -Wextra -Werror -Wshadow -O2)
+
 set(SMATWIN_TABLES_DIR ${CMAKE_CURRENT_BINARY_DIR}/tables)
 add_executable(smatwin src/main.cpp)
-target_link_libraries(smatwin PRIVATE smatwin_core smatwin_serve)
+target_link_libraries(smatwin PRIVATE smatwin_core smatwin_sphere smatwin_serve)
 target_compile_options(smatwin PRIVATE -Wall -Wextra -Werror -O2)
 target_compile_definitions(smatwin PRIVATE SMATWIN_TABLES_DIR="${SMATWIN_TABLES_DIR}")
 

@@ -36,3 +36,12 @@ else()
                   "built; the twin's own tests use synthetic tables and still run")
   add_custom_target(sim_tables DEPENDS ${SMATWIN_TABLE_FILES})
 endif()
+# The spherical robot's table (22 channels): tools/patterns/sphere.toml -> sphere.bin.
+set(SMATWIN_SPHERE_SOURCE ${SMA_ROOT}/tools/patterns/sphere.toml)
+set(out ${SMATWIN_TABLES_DIR}/sphere.bin)
+add_custom_command(OUTPUT ${out}
+  COMMAND ${SMADRIVE} compile ${SMATWIN_SPHERE_SOURCE} -o ${out}
+  DEPENDS ${SMATWIN_SPHERE_SOURCE} ${SMATWIN_TOOLS_PY}
+  COMMENT "smadrive compile sphere.toml" VERBATIM)
+add_custom_target(sim_tables_sphere DEPENDS ${out})
+add_dependencies(sim_tables sim_tables_sphere)

@@ -12,6 +12,7 @@
 #include "scene.hpp"
 #include "serve.hpp"
 #include "sim.hpp"
+#include "sphere/sphere_cli.hpp"
 
 #ifndef SMATWIN_TABLES_DIR
 #define SMATWIN_TABLES_DIR ""
@@ -188,6 +189,13 @@ int main(int argc, char** argv) {
         a.spread_start = val();
       else
         throw std::runtime_error("unknown option " + f + "\n" + kUsage);
+    }
+    if (sphere::IsSphereSceneFile(a.scene, a.sets)) {  // [robot] kind = "sphere"
+      sphere::CliArgs sa;
+      sa.cmd = a.cmd, sa.scene = a.scene, sa.traj = a.traj, sa.table = a.table;
+      sa.tables = a.tables, sa.sets = a.sets, sa.n = a.n;
+      sa.spread_angle = a.spread_angle, sa.spread_start = a.spread_start;
+      return sphere::SphereMain(sa);
     }
     SceneDef sc = LoadScene(a.scene, a.sets);
     if (!a.table.empty()) sc.drive.table = a.table;
