@@ -99,9 +99,7 @@ def octant_down(label: str) -> np.ndarray:
 
 
 def octants() -> list[str]:
-    return [
-        f"S{a}{b}{c}" for a in ("1", "-1") for b in ("1", "-1") for c in ("1", "-1")
-    ]
+    return [f"S{a}{b}{c}" for a in ("1", "-1") for b in ("1", "-1") for c in ("1", "-1")]
 
 
 def rings_of(name: str) -> list[str]:
@@ -211,6 +209,10 @@ def _yaw_frame(down: np.ndarray, yaw_deg: float) -> np.ndarray:
     return _rot(np.array([0.0, 0.0, 1.0]), math.radians(yaw_deg)) @ q0
 
 
+def _rots(axes: np.ndarray, angle: float) -> np.ndarray:
+    return np.stack([_rot(a, angle) for a in axes])
+
+
 @dataclass
 class Roller:
     """The robot on a plane (incline `slope_deg` rising toward world +x; z up), rolling
@@ -247,7 +249,7 @@ class Roller:
     def contacts(self, tol_mm: float = 1.0) -> list[str]:
         """Crawl coils whose ring ends are within tol of the ground plane."""
         world = {c: (self.X + self.Q @ p) @ self.normal for c, p in self.body.ends.items()}
-        low = min((self.X + self.Q @ p) @ self.normal for p in self.body.points)
+        low = float(((self.X + self.body.points @ self.Q.T) @ self.normal).min())
         return sorted(c for c, h in world.items() if h - low < tol_mm)
 
     def _touch(self) -> None:
@@ -261,35 +263,35 @@ class Roller:
         return float((X + Q @ self.body.com)[2])
 
     # ---- motion ----
-    def _candidate(self, axis: np.ndarray, angle: float):
-        pw = self.X + self.points_world_rel()
-        i = int(np.argmin(pw @ self.normal))
-        m = _rot(axis, angle)
-        Q = m @ self.Q
-        X = pw[i] + m @ (self.X - pw[i])  # rotate about the lowest point (no slip)
-        low = ((X + self.body.points @ Q.T) @ self.normal).min()
-        return Q, X - low * self.normal
-
-    def settle(self, max_iter: int = 20000) -> int:
-        """Roll while a small rotation about the lowest point lowers the centre of mass."""
+    def settle(self, max_iter: int = 5000) -> int:
+        """Roll while a small rotation about the lowest point lowers the centre of mass: each
+        iteration tries 24 horizontal axes at once and takes the best; the angle halves from 2
+        to 0.02 degrees when none lowers it. Returns the iterations used."""
         t1 = np.cross(self.normal, [0.0, 1.0, 0.0])
         t1 /= np.linalg.norm(t1)
         t2 = np.cross(self.normal, t1)
-        axes = [math.cos(a) * t1 + math.sin(a) * t2 for a in np.linspace(0, 2 * math.pi, 24, False)]
+        angles = np.linspace(0, 2 * math.pi, 24, endpoint=False)
+        axes = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
         step = math.radians(2.0)
+        mats = _rots(axes, step)
+        pts, com = self.body.points, self.body.com
         u = self.potential(self.Q, self.X)
         n = 0
         while n < max_iter and step > math.radians(0.02):
-            best = None
-            for ax in axes:
-                Q, X = self._candidate(ax, step)
-                p = self.potential(Q, X)
-                if p < u - 1e-9 and (best is None or p < best[0]):
-                    best = (p, Q, X)
-            if best is None:
-                step /= 2
+            pw = self.X + pts @ self.Q.T
+            c = pw[int(np.argmin(pw @ self.normal))]  # lowest point: the pivot (no slip)
+            Qs = mats @ self.Q  # (24, 3, 3)
+            Xs = c + (mats @ (self.X - c))  # (24, 3)
+            nb = np.einsum("kij,i->kj", Qs, self.normal)  # the plane normal in body coordinates
+            heights = nb @ pts.T + (Xs @ self.normal)[:, None]
+            Xs = Xs - heights.min(axis=1)[:, None] * self.normal  # back onto the plane
+            pot = Xs[:, 2] + np.einsum("kij,j->ki", Qs, com)[:, 2]
+            k = int(np.argmin(pot))
+            if pot[k] < u - 1e-9:
+                u, self.Q, self.X = float(pot[k]), Qs[k], Xs[k]
             else:
-                u, self.Q, self.X = best
+                step /= 2
+                mats = _rots(axes, step)
             n += 1
         return n
 
