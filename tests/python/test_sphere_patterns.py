@@ -14,6 +14,7 @@ from smadrive import sphere as s
 from smadrive.compiler import compile_source
 from smadrive.limits import run_check
 from smadrive.source import SourceError, load_source
+
 from smadrive_testing import PATTERNS, ROOT
 
 sys.path.insert(0, str(ROOT / "hil"))
@@ -123,7 +124,7 @@ def test_the_vertex_transition_is_the_geometric_design(src):
 def test_crawl_x_is_eight_pivots_that_return_to_s111(src):
     ch = chain(steps_of(src, "crawl_x"), "S111", 3, 3)
     assert len(ch) == 8 and ch[-1][1] == "S111"
-    for (cur, tgt, block), nxt in zip(ch, ch[1:] + ch[:1]):
+    for (cur, tgt, block), nxt in zip(ch, ch[1:] + ch[:1], strict=True):
         assert block == s.transition_steps(cur, tgt)[:3], (cur, tgt)
         assert len(set(s.digits(block[0][0])) & {0}) == 1  # over a diagonal end
         assert nxt[1] != cur  # never straight back
@@ -147,7 +148,7 @@ def test_the_jumps_squash_on_the_bottom_pole_and_hold_with_the_b_square(src):
         assert set(s.JUMP) <= set(st[1]) and set(st[2]) == set(s.JUMP)
         assert st[-1] == []
     # every jump coil is an edge of the square of the lower diagonal ends around A00-1
-    for b, (e1, e2) in s.JUMP_ENDS.items():
+    for e1, e2 in s.JUMP_ENDS.values():
         assert np.linalg.norm(s.direction(e1) - s.direction(e2)) * R == pytest.approx(R)
         assert s.direction(e1)[2] < 0 and s.direction(e2)[2] < 0
     b = steps_of(src, "jump_b")

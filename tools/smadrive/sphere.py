@@ -1,4 +1,4 @@
-"""Geometry of the spherical robot (paper section 5): coils, octants, contacts, quasi-static rolling.
+"""Geometry of the spherical robot (paper section 5): coils, octants, contacts, quasi-static roll.
 
 The sphere is three orthogonal 90 mm rings C1 (x-y plane), C2 (z-x), C3 (y-z). Coil A_abc is
 a spoke from the centre to the ring point toward (a, b, c) (18 crawl coils: 6 axial, 12
@@ -121,7 +121,7 @@ def vertices(label: str) -> list[str]:
 
 
 def rigid_height(d) -> float:
-    """Height of the centre over flat ground with body down direction d (mm): R sqrt(1-min d_i^2)."""
+    """Height of the centre over flat ground, body down direction d (mm): R sqrt(1 - min d_i^2)."""
     d = np.asarray(d, dtype=float)
     d = d / np.linalg.norm(d)
     return R_MM * math.sqrt(1.0 - float(np.min(d * d)))
