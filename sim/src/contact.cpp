@@ -139,6 +139,7 @@ Energy ComputeEnergy(const Model& m, const State& s) {
   for (int d = 0; d < 2 * m.n; ++d) e.kinetic += 0.5 * m.mass[d] * s.v[d] * s.v[d];
   for (int p = 0; p < m.n; ++p) e.gravity += m.mass[2 * p] * m.gravity * s.q[2 * p + 1];
   for (const Spring& sp : m.springs) {
+    if (m.stretch_constraint) break;  // held at rest length: no stretch energy
     double dl = (P(s.q, sp.j) - P(s.q, sp.i)).norm() - sp.rest;
     e.elastic += 0.5 * m.k_stretch * dl * dl;
   }

@@ -31,6 +31,11 @@ struct ForceOut {
   std::vector<uint8_t>* seg_mode = nullptr;
   std::vector<uint8_t>* stick_mode = nullptr;
   bool freeze = false;
+  // options.stretch = constraint: the edge tensions (N, per shell edge) carried over from the
+  // last projection; the shell applies them as forces so that a step only has to correct
+  // their change (without them the ring's weight and the coils' pull reach the edges only
+  // through the projection, which biases the contacts by an O(h) amount).
+  const Vec* tension = nullptr;
 };
 
 // Adds C to the (a,a) and (b,b) blocks and -C to (a,b) and (b,a): a pair element whose
@@ -72,6 +77,35 @@ struct SegEval {
 };
 SegEval CoilSegment(const CoilParams& cp, const CoilSeg& sg, double x, double xdot, double xd,
                     double F);
+
+// Holds the shell's edges at their rest lengths (options.stretch = constraint). Project moves
+// the shell particles by mass-weighted impulses along the edges (G^T lambda, Newton on the
+// edge length errors) until every edge is within `tol` of its rest length, then removes every
+// edge's rate of stretch from the velocities the same way. The impulses act in equal and
+// opposite pairs along the edges: linear momentum is kept exactly, and the velocity step keeps
+// angular momentum too. The system G M^-1 G^T of a closed ring is cyclic tridiagonal: solved
+// in O(n) with buffers sized once (Resize), so a step allocates nothing.
+class StretchProjector {
+ public:
+  void Resize(int edges);
+  // Returns the Newton iterations used (0: already within tol), or -1 if `max_iter` did not
+  // reach tol (the state is left at the last iterate). `err` gets the largest edge error left.
+  int Project(const Model& m, Vec& q, Vec& v, double tol, int max_iter, double* err);
+  // Velocities only: every edge's stretch rate to zero (one linear solve).
+  void ProjectVelocity(const Model& m, const Vec& q, Vec& v);
+  // Impulses of the last velocity step (N*s per edge, positive: compressing the edge).
+  const Vec& velocity_impulse() const { return c_; }
+
+ private:
+  void Assemble(const Model& m, const Vec& q);  // directions, then the cyclic matrix
+  void Solve(Vec& rhs);                         // in place, after Assemble
+  void Apply(const Model& m, const Vec& lambda, Vec& x) const;
+  Vec n_, diag_, off_, d_, sub_, last_, c_;
+  double corner_ = 0;
+};
+
+// Largest |edge length - rest length| of the shell (m).
+double MaxEdgeError(const Model& m, const Vec& q);
 
 struct Energy {
   double kinetic, gravity, elastic;

@@ -19,10 +19,29 @@ void Simulator::StepSymplectic(State& s, double h) {
   out.f = &ws_.f;
   out.xd_rate = &ws_.xd_rate;
   out.drag = drag_;
+  out.tension = &ws_.tension;
   ComputeForces(m, s.q, s.v, s.xd, ws_.F, s.anchors, out);
   s.v += h * ws_.f.cwiseProduct(m.inv_mass);
   s.q += h * s.v;
   s.xd += h * ws_.xd_rate;
+  Constrain(s, h, live_.res);
+}
+
+void Simulator::Constrain(State& s, double h, RunResult& res) {
+  const Model& m = model_;
+  if (!m.stretch_constraint) return;
+  const OptionsDef& op = m.scene.options;
+  double err = 0.0;
+  int it = ws_.proj.Project(m, s.q, s.v, op.constraint_tol, op.constraint_max_iter, &err);
+  // The velocity step's impulse corrects the tension the step assumed: -mu/h (mu compresses).
+  const Vec& mu = ws_.proj.velocity_impulse();
+  for (int e = 0; e < ws_.tension.size(); ++e) ws_.tension[e] -= mu[e] / h;
+  if (it < 0) {
+    ++res.constraint_failures;
+    res.constraint_iters += op.constraint_max_iter;
+  } else {
+    res.constraint_iters += it;
+  }
 }
 
 void Simulator::StepRk4(State& s, double h) {
@@ -31,6 +50,7 @@ void Simulator::StepRk4(State& s, double h) {
   out.f = &ws_.f;
   out.xd_rate = &ws_.xd_rate;
   out.drag = drag_;
+  out.tension = &ws_.tension;
   auto eval = [&](const Vec& q, const Vec& v, const Vec& xd, double tau, Vec& kq, Vec& kv,
                   Vec& kx) {
     ForceAt(tau, ws_.F);
@@ -55,6 +75,7 @@ void Simulator::StepRk4(State& s, double h) {
   s.q += (h / 6.0) * (ws_.k1q + 2.0 * ws_.k2q + 2.0 * ws_.k3q + ws_.k4q);
   s.v += (h / 6.0) * (ws_.k1v + 2.0 * ws_.k2v + 2.0 * ws_.k3v + ws_.k4v);
   s.xd += (h / 6.0) * (ws_.k1x + 2.0 * ws_.k2x + 2.0 * ws_.k3x + ws_.k4x);
+  Constrain(s, h, live_.res);
 }
 
 bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
@@ -69,6 +90,7 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
   out.h = h;
   out.implicit = true;
   out.drag = drag_;
+  out.tension = &ws_.tension;
   out.seg_mode = &ws_.seg_mode;
   out.stick_mode = &ws_.stick_mode;
   // Residual r(v) = M (v - v_n) - h f(q_n + h v, v); with `jac` also its Jacobian (into jx).
@@ -175,6 +197,7 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
       break;
     }
   }
+  if (m.stretch_constraint) ImplicitConstraintCorrection(s, h);
   // Dashpot lengths consistent with the accepted end-of-step state.
   out.jac = nullptr;
   ws_.qk = s.q + h * ws_.vk;
@@ -185,6 +208,43 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
   return converged;
 }
 
+void Simulator::ImplicitConstraintCorrection(const State& s, double h) {
+  const Model& m = model_;
+  const int ne = static_cast<int>(m.springs.size()), nd = 2 * m.n;
+  // Edge errors and directions at the Newton solution q = q_n + h v.
+  for (int e = 0; e < ne; ++e) {
+    const Spring& sp = m.springs[e];
+    Vec2 d = P(s.q, sp.j) - P(s.q, sp.i) + h * (P(ws_.vk, sp.j) - P(ws_.vk, sp.i));
+    double len = d.norm();
+    ws_.cG[e] = len - sp.rest;
+    ws_.cN.segment<2>(2 * e) = d / len;
+  }
+  // Y = A^-1 G^T with the last factor of the step's matrix (G: -n_e at i, +n_e at j).
+  for (int e = 0; e < ne; ++e) {
+    const Spring& sp = m.springs[e];
+    double* col = ws_.cY.col(e).data();
+    std::fill(col, col + nd, 0.0);
+    col[2 * sp.i] = -ws_.cN[2 * e], col[2 * sp.i + 1] = -ws_.cN[2 * e + 1];
+    col[2 * sp.j] = ws_.cN[2 * e], col[2 * sp.j + 1] = ws_.cN[2 * e + 1];
+    ws_.ldl.Solve(col);
+  }
+  for (int k = 0; k < ne; ++k) {
+    const Spring& sk = m.springs[k];
+    const Vec2 nk = ws_.cN.segment<2>(2 * k);
+    for (int l = 0; l < ne; ++l)
+      ws_.cS(k, l) =
+          nk.dot(ws_.cY.col(l).segment<2>(2 * sk.j) - ws_.cY.col(l).segment<2>(2 * sk.i));
+  }
+  // h G dv = -g with dv = Y dL: the impulses dL that put the edges back to their lengths.
+  ws_.cLlt.compute(ws_.cS);
+  if (ws_.cLlt.info() != Eigen::Success) return;  // the mass-metric projection still follows
+  ws_.cG *= -1.0 / h;
+  ws_.cLlt.solveInPlace(ws_.cG);
+  ws_.vk.noalias() += ws_.cY * ws_.cG;
+  // dL compresses the edge (+n on j): the tension the step should have had grows by -dL/h.
+  ws_.tension -= ws_.cG / h;
+}
+
 bool Simulator::StepImplicitSplit(State& s, double h, RunResult& res, int depth) {
   const Model& m = model_;
   State& b = ws_.backup[depth];
@@ -192,8 +252,9 @@ bool Simulator::StepImplicitSplit(State& s, double h, RunResult& res, int depth)
   b.v = s.v;
   b.xd = s.xd;
   b.anchors = s.anchors;
-  if (StepImplicit(s, h, res)) return true;
-  if (depth >= m.scene.options.newton_split) return false;
+  // The constraint projects accepted steps only (not an attempt that is redone as halves).
+  if (StepImplicit(s, h, res)) return Constrain(s, h, res), true;
+  if (depth >= m.scene.options.newton_split) return Constrain(s, h, res), false;
   ++res.step_splits;
   s.q = b.q;
   s.v = b.v;
@@ -218,6 +279,7 @@ double Simulator::ExplicitLimit() const {
   const Model& m = model_;
   std::vector<double> K(m.n, 0.0), C(m.n, 0.0);
   for (const Spring& sp : m.springs) {
+    if (m.stretch_constraint) break;  // constrained edges: no stretch spring to resolve
     K[sp.i] += m.k_stretch, K[sp.j] += m.k_stretch;
     C[sp.i] += m.b_stretch, C[sp.j] += m.b_stretch;
   }

@@ -71,6 +71,7 @@ Model CompileModel(const SceneDef& sc, const std::vector<std::string>& channel_n
   m.b_bend = sh.b_bend;
   m.channel_count = static_cast<int>(channel_names.size());
   m.exact_hessian = sc.options.exact_hessian;
+  m.stretch_constraint = sc.options.stretch == StretchMode::kConstraint;
 
   const int nseg = fid == Fidelity::kLumped ? 1 : cd.segments;
   const double s = static_cast<double>(cd.segments) / nseg;  // segments merged into one

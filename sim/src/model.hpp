@@ -78,6 +78,9 @@ struct Model {
   int channel_count = 0;
   bool has_chord = false;
   bool exact_hessian = true;  // full bending and geometric stiffness in the Jacobian
+  // options.stretch = constraint: no stretch spring in the forces; the integrators project
+  // the shell onto its rest edge lengths after every step instead.
+  bool stretch_constraint = false;
 
   // Implicit solver structure: full symmetric CSC pattern, block scatter slots, factor.
   std::vector<int> blk;        // n*n: slot index of the 2x2 block (a,b), -1 if not in the pattern

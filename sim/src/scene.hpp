@@ -79,6 +79,11 @@ enum class Integrator { kSymplecticEuler, kRk4, kImplicitEuler };
 // full: everything; pwm_average: PWM replaced by its mean force rate per period;
 // lumped: massless inner coil particles (one element per coil, internal state kept).
 enum class Fidelity { kFull, kPwmAverage, kLumped };
+// How the shell's edge lengths are treated: spring = the Voigt element k_stretch/b_stretch in
+// the forces (the paper's model; stiff for steel); constraint = edge lengths held at their
+// rest lengths by projection after every step (positions onto the constraint manifold, then
+// velocities onto its tangent), k_stretch and b_stretch unused (docs/model-steel.md).
+enum class StretchMode { kSpring, kConstraint };
 
 struct OptionsDef {
   Integrator integrator = Integrator::kImplicitEuler;
@@ -98,6 +103,9 @@ struct OptionsDef {
   double max_speed = 20.0;         // m/s, faster particles mean numerical blow-up: stop
   double traj_interval = 0.01;     // s, trajectory sampling
   double settle_drag = 20.0;       // 1/s, viscous drag during drive.settle only (reaches rest)
+  StretchMode stretch = StretchMode::kSpring;  // spring (default, the paper's) or constraint
+  double constraint_tol = 1e-9;                // m, largest edge length error the projection leaves
+  int constraint_max_iter = 50;  // Newton iterations of the position projection per step
 };
 
 // Initial placement and perturbations (for ensembles).
@@ -134,5 +142,7 @@ const char* IntegratorName(Integrator i);
 const char* FidelityName(Fidelity f);
 bool ParseIntegrator(const std::string& s, Integrator* out);
 bool ParseFidelity(const std::string& s, Fidelity* out);
+const char* StretchName(StretchMode s);
+bool ParseStretch(const std::string& s, StretchMode* out);
 
 }  // namespace smatwin

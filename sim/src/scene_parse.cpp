@@ -195,6 +195,15 @@ bool ParseFidelity(const std::string& s, Fidelity* out) {
   return false;
 }
 
+const char* StretchName(StretchMode s) {
+  return s == StretchMode::kConstraint ? "constraint" : "spring";
+}
+bool ParseStretch(const std::string& s, StretchMode* out) {
+  for (StretchMode m : {StretchMode::kSpring, StretchMode::kConstraint})
+    if (s == StretchName(m)) return *out = m, true;
+  return false;
+}
+
 SceneDef ParseScene(const std::string& text, const std::string& path,
                     const std::vector<std::string>& overrides) {
   TomlDoc doc = ParseToml(text, path);
@@ -218,7 +227,7 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   if (sh.particles % 8 != 0) r.Fail("shell.particles", "must be a multiple of 8 (coil pitch)");
   r.Quantity("shell.radius", "length", &sh.radius, 1e-3, 1.0);
   r.Quantity("shell.mass", "mass", &sh.mass, 1e-6, 1.0);
-  r.Quantity("shell.k_stretch", "stiffness", &sh.k_stretch, 0.0, 1e7);
+  r.Quantity("shell.k_stretch", "stiffness", &sh.k_stretch, 0.0, 1e10);  // steel: EA/l ~ 2e7
   r.Quantity("shell.b_stretch", "damping", &sh.b_stretch, 0.0, 1e4);
   r.Quantity("shell.k_bend", "bend", &sh.k_bend, 0.0, 10.0);
   r.Quantity("shell.b_bend", "bend_damping", &sh.b_bend, 0.0, 10.0);
@@ -330,6 +339,10 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
   r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
   r.Quantity("options.settle_drag", "rate", &op.settle_drag, 0.0, 1e4);
+  if (r.String("options.stretch", &s) && !ParseStretch(s, &op.stretch))
+    r.Fail("options.stretch", "expected \"spring\" or \"constraint\", got \"" + s + "\"");
+  r.Quantity("options.constraint_tol", "length", &op.constraint_tol, 1e-15, 1e-3);
+  r.Integer("options.constraint_max_iter", &op.constraint_max_iter, 1, 100);
 
   r.Quantity("init.x", "length", &sc.init.x, -10.0, 10.0);
   r.Quantity("init.angle", "angle", &sc.init.angle, -7.0, 7.0);

@@ -110,6 +110,16 @@ void Simulator::Begin(bool record_traj) {
   ws_.jx = ws_.base;
   ws_.jcur = ws_.base;
   ws_.jalt = ws_.base;
+  ws_.proj.Resize(static_cast<int>(m.springs.size()));
+  ws_.tension.setZero(static_cast<int>(m.springs.size()));
+  if (m.stretch_constraint && op.integrator == Integrator::kImplicitEuler) {
+    const int ne = static_cast<int>(m.springs.size());
+    ws_.cY.setZero(nd, ne);
+    ws_.cS.setZero(ne, ne);
+    ws_.cLlt = Eigen::LLT<Eigen::MatrixXd>(ne);
+    ws_.cG.setZero(ne);
+    ws_.cN.setZero(2 * ne);
+  }
   ws_.seg_mode.assign(ns, 0);
   ws_.stick_mode.assign(m.n_shell, 0);
   if (op.integrator == Integrator::kImplicitEuler && !ws_.analyzed) {
@@ -218,6 +228,7 @@ bool Simulator::Advance(double dur, const std::array<double, SMA_MAX_CHANNELS>& 
       pen = std::max(pen, -gap);
     }
     res.max_penetration_mm = std::max(res.max_penetration_mm, 1e3 * pen);
+    res.max_edge_error = std::max(res.max_edge_error, MaxEdgeError(m, s.q));
     if (pen > max_pen) ++live_.penetration_steps;
     if (live_.started) {
       live_.clearance_max = std::max(live_.clearance_max, clearance);
@@ -278,6 +289,12 @@ RunResult Simulator::Finish() {
                            std::to_string(live_.newton_fail) + " of " + std::to_string(res.steps) +
                            " steps (largest correction left " + Fmt(1e6 * live_.worst_correction) +
                            " um)");
+  if (res.constraint_failures)
+    res.warnings.push_back(
+        "stretch constraint: the projection did not reach options.constraint_tol " +
+        std::string("in ") + std::to_string(res.constraint_failures) + " of " +
+        std::to_string(res.steps) + " steps (largest edge error " + Fmt(1e6 * res.max_edge_error) +
+        " um)");
   if (live_.penetration_steps) {
     res.warnings.push_back("penetration beyond " + Fmt(1e3 * max_pen) + " mm in " +
                            std::to_string(live_.penetration_steps) + " steps (max " +

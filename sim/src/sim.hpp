@@ -1,6 +1,8 @@
 // One run of a scene: drive, integrate, watch for numerical trouble, collect metrics.
 #pragma once
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <array>
 #include <chrono>
 #include <string>
@@ -25,6 +27,10 @@ struct RunResult {
   double sim_s = 0, wall_s = 0;
   long steps = 0, newton_iters = 0, factorizations = 0, force_evals = 0, newton_stalls = 0;
   long step_splits = 0;  // implicit steps redone as two halves
+  // Shell edge lengths: largest |length - rest| seen after any step (m), and with
+  // options.stretch = constraint the projection's Newton iterations and its failures.
+  double max_edge_error = 0;
+  long constraint_iters = 0, constraint_failures = 0;
   int particles = 0, dofs = 0, segments = 0, coils = 0;
   bool chord = false;
   double max_penetration_mm = 0;
@@ -47,6 +53,12 @@ struct Workspace {
   std::vector<uint8_t> seg_mode, stick_mode;
   std::vector<double> jx, jcur, jalt, base;  // Jacobian values and the mass-only baseline
   Ldl ldl;
+  StretchProjector proj;  // options.stretch = constraint
+  Vec tension;            // N per shell edge: the constraint's tension, carried between steps
+  // Implicit constraint correction: Y = A^-1 G^T (dofs x edges), S = G Y, its Cholesky factor.
+  Eigen::MatrixXd cY, cS;
+  Eigen::LLT<Eigen::MatrixXd> cLlt;
+  Vec cG, cN;  // edge length errors, then the impulses; edge directions (2 per edge)
   bool analyzed = false;
   double last_correction = 0;  // m, last Newton correction of the last step
   State backup[8];             // per split depth
@@ -97,6 +109,12 @@ class Simulator {
   bool StepImplicitSplit(State& s, double h, RunResult& res, int depth);
   void StepSymplectic(State& s, double h);
   void StepRk4(State& s, double h);
+  // options.stretch = constraint: project the end-of-step state onto the rest edge lengths.
+  void Constrain(State& s, double h, RunResult& res);
+  // Implicit Euler with the constraint: one linearised constrained correction of the Newton
+  // solution vk in the metric of the step's own matrix A (impulses A^-1 G^T dL), so that stiff
+  // elements (contact, coils) share the correction as the implicit step would.
+  void ImplicitConstraintCorrection(const State& s, double h);
   double ExplicitLimit() const;
 
   SceneDef scene_;
