@@ -242,6 +242,13 @@ def firmware_seeds() -> dict[str, bytes]:
         + bytes([1 << 3 | 6])
         + bytes([20 << 3 | 7])
     )
+    # Operation 4 with arg >= 16: RUN by index. Burst, then pulse while channel 0 is still
+    # on: its next on-period comes before its cooldown (a hold); burst over burst: on-time.
+    run = [bytes([(16 + k) << 3 | 4]) for k in range(3)]
+    out["mix-holds"] = b"\x12" + run[1] + ticks(3) + run[2] + ticks(16)
+    out["mix-faults-22"] = (
+        b"\x15" + run[1] + ticks(3) + run[2] + ticks(16) + run[1] + ticks(32) + run[1] + ticks(32)
+    )
     out["upload-mutated"] = (
         b"\x13" + bytes([(1 | 8 | 16) << 3 | 3, 0x40, 0x00, 0x07]) + bytes([4 << 3 | 6])
     )

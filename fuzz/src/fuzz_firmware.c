@@ -23,9 +23,11 @@
  *   1 frame    a well-formed frame: type byte, seq byte (0xFF: the seq the board expects),
  *              length byte, that many payload bytes (a host that gets framing right)
  *   2 ticks    (arg+1) * 8 ticks, each followed by a main-loop pass
- *   3 upload   a whole upload of table arg%3 (P = 4, 5, 10) over the protocol, as the host does it;
- * with bit 3 of arg, one byte of it changed (position u16, xor byte), and with bit 4 the CRC fixed
- * after the change 4 skip     the tick counter jumps by arg+2 (a skipped-tick fault while running)
+ *   3 upload   a whole upload of table arg%3 (P = 4, 5, 10) over the protocol, as a host
+ *              does it; with bit 3 of arg one byte changed (position u16, xor byte), with
+ *              bit 4 the CRC fixed after the change
+ *   4 skip/run arg < 16: the tick counter jumps by arg+2 (a skipped-tick fault while
+ *              running); else RUN pattern (arg-16)%3 with the expected seq
  *   5 slow     the UART takes only arg*8 bytes during the next ticks operation (slow host)
  *   6 reboot   reset and boot again on the same flash, reset reason arg%5
  *   7 stall    (arg+1) * 64 ticks without a main-loop pass (loop-stall fault while running)
@@ -63,6 +65,32 @@ static unsigned uploads_used, boots_used;
 static int booted[16];
 static sma_fw booted_fw[16];
 static uint8_t booted_flash[16][2][FAKE_SLOT_SIZE];
+
+/* What the inputs made the board do, summed over a run (SMA_FUZZ_STATS=1 prints it at exit):
+ * evidence that the invariants above are exercised, not vacuous. */
+static struct {
+  unsigned long inputs, periods_on, commits, reboots, holds[32], faults[128], frames[256];
+} stats;
+
+static void print_stats(void) {
+  unsigned i;
+  fprintf(stderr,
+          "fuzz_firmware stats: %lu inputs, %lu periods with a coil driven, %lu commits, "
+          "%lu reboots\n  channel-periods held:",
+          stats.inputs, stats.periods_on, stats.commits, stats.reboots);
+  for (i = 0; i < 32u; i++) {
+    if (stats.holds[i]) fprintf(stderr, " %s=%lu", sma_err_name((sma_err)i), stats.holds[i]);
+  }
+  fprintf(stderr, "\n  faults latched in a tick:");
+  for (i = 0; i < 128u; i++) {
+    if (stats.faults[i]) fprintf(stderr, " %s=%lu", sma_fault_name((uint8_t)i), stats.faults[i]);
+  }
+  fprintf(stderr, "\n  board frames by type:");
+  for (i = 0; i < 256u; i++) {
+    if (stats.frames[i]) fprintf(stderr, " 0x%02X=%lu", i, stats.frames[i]);
+  }
+  fprintf(stderr, "\n");
+}
 
 /* ---- the tables the fuzzer can upload or boot with ------------------------------------ */
 
@@ -150,6 +178,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv) {
   (void)argc;
   (void)argv;
   load_tables();
+  if (getenv("SMA_FUZZ_STATS") != NULL) atexit(print_stats);
   if (dump != NULL) {
     int b, i;
     for (b = 0; b < 2; b++) {
@@ -257,6 +286,7 @@ static void shadow_period(const sma_table *t, const uint16_t *hi) {
     }
   }
   FUZZ_CHECK(on <= t->max_channels_on, "%u channels driven, max %u", on, t->max_channels_on);
+  if (on > 0u) stats.periods_on++;
 }
 
 /* ---- the board's output ---------------------------------------------------------------- */
@@ -279,8 +309,10 @@ static void check_frame(const uint8_t *f, int n) {
     FUZZ_CHECK(plen >= 3 && plen == 3 + 8 * p[2], "telemetry payload %d for %d events", plen,
                plen >= 3 ? p[2] : -1);
     FUZZ_CHECK(f[1] == 0u, "telemetry seq %u", f[1]);
+    stats.frames[type]++;
     return;
   }
+  stats.frames[type]++;
   FUZZ_CHECK(plen >= 1, "reply without status");
   FUZZ_CHECK(fuzz_is_documented_status(p[0]), "undocumented status %u", p[0]);
   FUZZ_CHECK(p[0] != SMA_S_FLASH, "flash failed: a coil was on while flash was busy");
@@ -380,6 +412,7 @@ static void check_store(void) {
   for (i = 0; i < end_ok_n; i++) found |= end_ok_crc[i] == t.crc;
   FUZZ_CHECK(found, "table 0x%08X committed without an UPLOAD_END OK reply", (unsigned)t.crc);
   end_ok_n = 0;
+  stats.commits++;
   snapshot_store();
 }
 
@@ -401,6 +434,7 @@ static void poll(void) {
 static void tick(int with_poll) {
   const int boundary = fw.have_table && fw.period_ticks != 0u && fw.in_period == 0u;
   const unsigned calls = fake_period_calls;
+  const uint8_t fault_before = fw.fault.reason;
   static const uint16_t zero[SMA_MAX_CHANNELS];
   if (ticks_used >= MAX_TICKS_PER_INPUT) return;
   ticks_used++;
@@ -410,7 +444,14 @@ static void tick(int with_poll) {
   if (boundary) {
     /* hal_pwm_period drives the period; a fault at the boundary drives nothing instead. */
     shadow_period(&fw.table, fake_period_calls != calls ? fake_hi : zero);
+    if (fw.held_mask != 0u) {
+      uint8_t c;
+      for (c = 0; c < fw.board->channel_count; c++) {
+        if (fw.held_mask & (1u << c)) stats.holds[fw.guard.hold_code[c] & 31u]++;
+      }
+    }
   }
+  if (fw.fault.reason != fault_before) stats.faults[fw.fault.reason & 127u]++;
   if (sma_fault_active(&fw.fault) || !fw.running) {
     FUZZ_CHECK(fake_levels == 0u, "coils 0x%X on while %s", (unsigned)fake_levels,
                sma_fault_active(&fw.fault) ? "a fault is latched" : "idle");
@@ -486,6 +527,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   b = cfg & 1;
   board = sma_board_by_channels(b ? 22u : 9u);
   ticks_used = 0;
+  stats.inputs++;
   uploads_used = boots_used = 0;
   end_ok_n = 0;
   if (!booted[cfg & 15u]) {
@@ -560,9 +602,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         if (uploads_used++ < MAX_UPLOADS_PER_INPUT) upload(upbuf, len);
         break;
       }
-      case 4: /* skipped ticks */
-        fake_now += (uint32_t)arg + 1u;
-        tick(1);
+      case 4:
+        if (arg < 16u) { /* skipped ticks */
+          fake_now += (uint32_t)arg + 1u;
+          tick(1);
+        } else { /* RUN by index: mixing patterns is what drives the guard to hold */
+          const uint8_t pat = (uint8_t)((arg - 16u) % 3u);
+          host_command(SMA_MSG_RUN, &pat, 1);
+        }
         break;
       case 5: /* slow host for the next few ticks, then it catches up */
         fake_tx_room = (size_t)arg * 8u;
@@ -574,6 +621,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         const uint8_t had = fw.have_table;
         const uint32_t crc = fw.table.crc;
         if (boots_used++ >= MAX_BOOTS_PER_INPUT) break;
+        stats.reboots++;
         fake_tx_room = FAKE_TX_MAX;
         poll();
         check_store();
