@@ -249,6 +249,11 @@ def firmware_seeds() -> dict[str, bytes]:
     out["mix-faults-22"] = (
         b"\x15" + run[1] + ticks(3) + run[2] + ticks(16) + run[1] + ticks(32) + run[1] + ticks(32)
     )
+    # Table 2 (small budget, P = 10): a burst replayed over itself is held for its budget,
+    # a pulse replayed every period for its heat.
+    up2 = bytes([2 << 3 | 3])
+    out["hold-budget"] = b"\x10" + up2 + (run[1] + ticks(2)) * 20
+    out["hold-thermal"] = b"\x10" + up2 + (run[2] + ticks(1)) * 12
     out["upload-mutated"] = (
         b"\x13" + bytes([(1 | 8 | 16) << 3 | 3, 0x40, 0x00, 0x07]) + bytes([4 << 3 | 6])
     )

@@ -105,9 +105,12 @@ static void fast_table(ts_spec *s, uint8_t n, uint16_t p, int variant) {
   t = &s->types[0];
   t->max_duty_pm = variant ? 900 : 800;
   t->cooldown_pm = 500;
-  t->max_on_ticks = 12u * p;
+  /* Variant 2 trades on-time for a small budget: a burst replayed over itself is held for its
+   * budget before it could fault for on-time, and pulses replayed every period trip the
+   * thermal limit (both only when patterns are mixed; each pattern alone passes). */
+  t->max_on_ticks = variant == 2 ? 20u * p : 12u * p;
   t->cooldown_base_ticks = p / 2u;
-  t->budget_burst_ticks = variant ? 6u * p : 10u * p;
+  t->budget_burst_ticks = variant == 2 ? 3u * p : variant ? 6u * p : 10u * p;
   t->budget_sustain_pm = 500;
   /* Heat halves every period: the run check settles within a few repetitions (a slow
    * thermal constant would cost thousands of periods of validation per upload). */
@@ -153,8 +156,8 @@ static void fast_table(ts_spec *s, uint8_t n, uint16_t p, int variant) {
   s->step_count = k;
 }
 
-/* Tables 0 and 1 (P = 4 and 5) and table 2 (P = 10, the limits of table 1): the board sees
- * the period and the limits change under a running guard. */
+/* Tables 0, 1, 2 (P = 4, 5, 10; variants 0, 1, 2 of the limits): the board sees the period
+ * and the limits change under a running guard. */
 static void load_tables(void) {
   static ts_spec spec;
   static const uint16_t period[N_TABLES] = {4, 5, 10};
@@ -164,7 +167,7 @@ static void load_tables(void) {
     for (i = 0; i < N_TABLES; i++) {
       sma_table t;
       sma_error e;
-      fast_table(&spec, n, period[i], i != 0);
+      fast_table(&spec, n, period[i], i);
       table_len[b][i] = ts_build(&spec, tables[b][i]);
       FUZZ_CHECK(sma_table_validate(&t, tables[b][i], table_len[b][i], &e) == SMA_OK,
                  "harness table %d/%d invalid: %s pattern %d step %d channel %d period %d", b, i,
