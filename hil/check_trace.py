@@ -415,14 +415,19 @@ def check_limits(
     tick leaves the period driven for zero ticks; the board's guard counts that period as
     on (it was driven at the boundary), so with `cuts` the checker does too. Without them
     (a bare pin trace) the period is off, and a restart right after it needs its cooldown
-    (docs/hil.md, known gaps)."""
+    (docs/hil.md, known gaps). A bare tick counts every channel that falls then; a fall at
+    a boundary may also be that channel's scheduled end (off this period), which the trace
+    cannot tell from a cut: give (tick, channel) pairs for the cut channels only
+    (support.cut_channels derives them from the reference schedule)."""
     t = table if isinstance(table, Table) else parse(table)
     p = t.period
     st = state if state is not None else rest(t)
     hi, bad = on_ticks(edges, t.channels, grid, p, end)
     cut_on: dict[int, set[int]] = {}
     for x, c, v in edges:
-        if v == 0 and x in cuts and x >= grid and (x - grid) % p == 0:
+        # a bare tick: every channel falling then was cut; (tick, channel): only that one
+        cut = x in cuts or (x, c) in cuts
+        if v == 0 and cut and x >= grid and (x - grid) % p == 0:
             cut_on.setdefault((x - grid) // p, set()).add(c)
     for k, row in enumerate(hi):
         b = grid + k * p

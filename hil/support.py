@@ -112,3 +112,34 @@ def cut_ticks(events) -> set[int]:
         for e in events
         if (e.kind == pr.EV_RUN and e.a == 0 and e.b in (1, 2)) or e.kind == pr.EV_FAULT
     }
+
+
+def cut_channels(table: bytes, events) -> set[tuple[int, int]]:
+    """(tick, channel) of every channel a stop or an external fault (e-stop, heartbeat, ...)
+    cut in the very tick of a period boundary after the board had driven it there, for
+    check_limits' `cuts`. In the trace a channel whose scheduled on-time ended at that
+    boundary falls in the same tick, and only the schedule tells the two apart: the
+    reference played up to the boundary (the cut excluded) says which channels were high."""
+    evs = list(events)
+    starts = run_started(evs)
+    if not starts:
+        return set()
+    p = ct.parse(table).period
+    grid = starts[0].tick
+    out: set[tuple[int, int]] = set()
+    for x in sorted(cut_ticks(evs)):
+        if x < grid or (x - grid) % p:
+            continue  # inside a period: the on-ticks are in the trace
+        before = [
+            e
+            for e in evs
+            if e.tick < x or (e.tick == x and e.kind == pr.EV_RUN and e.a == 1)
+        ]
+        if not run_started(before):
+            continue
+        ref = reference_of(table, before, until=x)
+        level: dict[int, int] = {}
+        for t, c, v in ref.edges:
+            level[c] = v
+        out |= {(x, c) for c, v in level.items() if v}
+    return out

@@ -157,7 +157,8 @@ def check_boot(table: bytes, evs: list) -> None:
         return
     edges = su.edges(evs)
     end = max(e.tick for e in evs) + 1
-    bad = ct.check_limits(table, edges, starts[0].tick, end, cuts=su.cut_ticks(evs))
+    cuts = su.cut_channels(table, evs)
+    bad = ct.check_limits(table, edges, starts[0].tick, end, cuts=cuts)
     assert bad == [], f"the board's trace breaks a limit: {bad[0]}"
     want = su.reference_of(table, evs)
     su.assert_same_edges(edges, want.edges)

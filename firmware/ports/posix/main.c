@@ -13,6 +13,9 @@
 #include "posix_port.h"
 #include "sma/firmware.h"
 
+/* Virtual time: most passes a running board may make without touching the pty (see main). */
+#define VT_BURST 16u
+
 /* The port's one instance of the firmware context (the core has no globals). */
 static sma_fw fw;
 
@@ -86,6 +89,7 @@ int main(int argc, char **argv) {
   const sma_board *board;
   uint32_t tick = 0;
   uint64_t t0;
+  unsigned burst;
   int i;
 
   /* Reset: outputs off before anything else (hal_system.h boot order), and say so. */
@@ -200,6 +204,29 @@ int main(int argc, char **argv) {
       posix_tick = tick;
       sma_fw_tick(&fw, tick);
       posix_pwm_after_tick(tick);
+      /*
+       * Speed (bench/soak.py plays 24 board hours): while a pattern runs and nothing is in
+       * flight either way, the pty syscalls are most of a pass's cost. So run up to
+       * VT_BURST passes without them: the same poll and tick per pass, in the same order,
+       * leaving the burst as soon as a byte is waiting in the receive ring, any output is
+       * pending or the run ends. Host bytes are then read up to VT_BURST ticks later in
+       * board time, some microseconds of wall time: no more than the host's own jitter.
+       */
+      for (burst = 1; pty != NULL && burst < VT_BURST; burst++) {
+        if (!fw.running || posix_rx_used() != 0u || posix_tx_used() != 0u ||
+            sma_fw_output_pending(&fw)) {
+          break;
+        }
+        if ((exit_after != 0u && tick >= exit_after) || (hang_after != 0u && tick >= hang_after)) {
+          break;
+        }
+        sma_fw_poll(&fw);
+        if (posix_tx_used() != 0u || sma_fw_output_pending(&fw)) break;
+        tick++;
+        posix_tick = tick;
+        sma_fw_tick(&fw, tick);
+        posix_pwm_after_tick(tick);
+      }
     } else {
       const uint64_t due = (mono_us() - t0) / board->tick_us;
       int guard = 0;
