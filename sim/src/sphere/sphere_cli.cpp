@@ -117,17 +117,19 @@ int SphereMain(const CliArgs& a) {
     const SphereModel& m = sim.model();
     double mt = 0;
     for (double x : m.pmass) mt += x;
+    Ldl ldl;
+    ldl.Analyze(m.jac);
     std::printf(
         "{\"scene\": %s, \"robot\": \"sphere\", \"table\": %s, \"particles\": %d, "
         "\"shell_particles\": %d, \"segments\": %zu, \"coils\": %zu, \"mass_g\": %s, "
         "\"strip_width_mm\": %s, \"strip_thickness_mm\": %s, \"k_stretch_N_per_m\": %s, "
         "\"k_in_N_m_per_rad\": %s, \"k_out_N_m_per_rad\": %s, \"EI_in_N_m2\": %s, "
-        "\"EI_out_N_m2\": %s, \"GJ_N_m2\": %s, \"nnz_jacobian\": %zu}\n",
+        "\"EI_out_N_m2\": %s, \"GJ_N_m2\": %s, \"nnz_jacobian\": %zu, \"nnz_factor\": %d}\n",
         Str(a.scene).c_str(), Str(sim.table_path()).c_str(), m.n, m.n_shell, m.segs.size(),
         m.coils.size(), Num(1e3 * mt).c_str(), Num(1e3 * m.strip_width).c_str(),
         Num(1e3 * sc.rings.thickness).c_str(), Num(m.k_stretch).c_str(), Num(m.k_in).c_str(),
         Num(m.k_out).c_str(), Num(m.ei_in).c_str(), Num(m.ei_out).c_str(), Num(m.gj).c_str(),
-        m.jac.x.size());
+        m.jac.x.size(), ldl.nnz_l());
     return 0;
   }
   if (a.cmd == "run") {

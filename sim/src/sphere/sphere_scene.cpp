@@ -212,7 +212,14 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Quantity("rings.density", "density", &rg.density, 100.0, 3e4);
   r.Quantity("rings.young", "pressure", &rg.young, 1e6, 1e13);
   r.Quantity("rings.shear", "pressure", &rg.shear, 1e5, 1e13);
-  r.Quantity("rings.k_stretch", "stiffness", &rg.k_stretch, 1.0, 1e9);
+  if (const TomlValue* ks =
+          doc.has("rings.k_stretch") ? &doc.values.at("rings.k_stretch") : nullptr;
+      ks && ks->kind == TomlValue::Kind::kString && ks->str == "auto") {
+    r.Get("rings.k_stretch");
+    rg.k_stretch = -1.0;
+  } else {
+    r.Quantity("rings.k_stretch", "stiffness", &rg.k_stretch, 1.0, 1e9);
+  }
   r.Quantity("rings.b_stretch", "damping", &rg.b_stretch, 0.0, 1e4);
   r.Quantity("rings.b_bend", "bend_damping", &rg.b_bend, 0.0, 10.0);
   r.Number("rings.out_of_plane", &rg.out_of_plane, 0.0, 100.0);
@@ -307,6 +314,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Integer("options.newton_linesearch", &op.newton_linesearch, 0, 30);
   r.Integer("options.newton_freeze", &op.newton_freeze, 1, 100);
   r.Bool("options.exact_hessian", &op.exact_hessian);
+  r.Integer("options.jacobian_reuse", &sc.jacobian_reuse, 0, 10000);
   if (r.String("options.fidelity", &s)) {
     if (!ParseFidelity(s, &op.fidelity) || op.fidelity == Fidelity::kLumped)
       r.Fail("options.fidelity",

@@ -18,7 +18,8 @@ struct RingsDef {
   double density = 7850.0;    // kg/m^3, spring steel
   double young = 200e9;       // Pa
   double shear = 77e9;        // Pa
-  double k_stretch = -1.0;    // N/m between neighbours; < 0: E A / l (the steel's own)
+  double k_stretch = 1e5;     // N/m between neighbours, a penalty (< 0, "auto": E A / l, the
+                              // steel's own, about 1e7; docs/model-sphere.md)
   double b_stretch = 0.0;     // N*s/m
   double b_bend = 0.0;        // N*m*s/rad, bending loss (off: steel; implicit Euler damps)
   double out_of_plane = 1.0;  // scale on the calibrated out-of-plane stiffness (0: isotropic
@@ -42,6 +43,7 @@ struct SphereScene {
   DriveDef drive;
   OptionsDef options;  // implicit_euler only; fidelity full or pwm_average
   RobotDef robot;
+  int jacobian_reuse = 20;  // steps an implicit factor may serve (0: refactorise every step)
 };
 
 // True when the scene file has `[robot] kind = "sphere"` (main.cpp dispatches on it). Reads

@@ -127,6 +127,7 @@ void SphereSimulator::Begin(bool record_traj) {
   jalt_ = base_;
   seg_mode_.assign(ns, 0);
   stick_mode_.assign(m.n_shell, 0);
+  have_factor_ = false;
   if (!analyzed_) {
     ldl_.Analyze(m.jac);
     analyzed_ = true;
@@ -333,12 +334,23 @@ bool SphereSimulator::StepImplicit(double h) {
   };
   // The planar twin's modified Newton (integrators.cpp): factor reused while no non-smooth
   // branch changes, branch prediction at kinks, backtracking on |r|, frozen branches late.
+  // Across steps the factor is kept while the branches stay and the step length is about the
+  // same, for at most scene.jacobian_reuse steps (the quasi-static phases of a crawl barely
+  // change the Jacobian); a Newton iteration that contracts poorly refactorises at once.
+  const bool reuse =
+      have_factor_ && factor_age_ < scene_.jacobian_reuse && std::fabs(h / factor_h_ - 1.0) < 0.05;
   vk_ = s.v;
   out.freeze = false;
-  double rnorm = eval(vk_, r_, true);
-  jcur_.swap(jx_);
-  bool jcur_valid = true;
-  uint64_t cur_modes = out.modes, factored_modes = 0;
+  double rnorm = eval(vk_, r_, !reuse);
+  bool jcur_valid = !reuse;
+  if (!reuse) jcur_.swap(jx_);
+  uint64_t cur_modes = out.modes, factored_modes = reuse ? factor_modes_ : 0;
+  auto keep = [&](uint64_t modes) {
+    have_factor_ = true;
+    factor_modes_ = modes;
+    factor_h_ = h;
+    factor_age_ = 0;
+  };
   auto factor_at_vk = [&]() {
     if (!jcur_valid) {
       eval(vk_, r_, true);
@@ -346,8 +358,10 @@ bool SphereSimulator::StepImplicit(double h) {
       jcur_valid = true;
     }
     factored_modes = cur_modes;
+    keep(cur_modes);
     return factor(jcur_);
   };
+  double prev_step = 1e300;
   bool converged = false;
   double rn = 0.0;
   auto trial = [&](double alpha) {
@@ -359,12 +373,19 @@ bool SphereSimulator::StepImplicit(double h) {
     ++res_.newton_iters;
     out.freeze = it + 1 >= op.newton_freeze;
     bool fresh = false;
-    if (it == 0 || cur_modes != factored_modes) {
+    if ((it == 0 && !reuse) || cur_modes != factored_modes) {
       if (!factor_at_vk()) return false;
       fresh = true;
     }
     if (!direction()) return false;
     double step = h * dv_.lpNorm<Eigen::Infinity>();
+    if (!fresh && step > 0.25 * prev_step && step > op.newton_tol) {  // stale factor: slow
+      if (!factor_at_vk()) return false;
+      if (!direction()) return false;
+      step = h * dv_.lpNorm<Eigen::Infinity>();
+      fresh = true;
+    }
+    prev_step = step;
     if (it > 0 && step <= op.newton_tol) {
       vk_ += dv_;
       converged = true;
@@ -383,6 +404,7 @@ bool SphereSimulator::StepImplicit(double h) {
       jalt_.swap(jx_);
       if (!factor(jalt_)) return false;
       factored_modes = alt_modes;
+      keep(alt_modes);
       if (!direction()) return false;
       step = h * dv_.lpNorm<Eigen::Infinity>();
       ok = trial(1.0);
@@ -403,6 +425,7 @@ bool SphereSimulator::StepImplicit(double h) {
       break;
     }
   }
+  ++factor_age_;
   // Dashpot lengths consistent with the accepted end-of-step state.
   out.jac = nullptr;
   qk_ = s.q + h * vk_;

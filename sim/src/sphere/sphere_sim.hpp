@@ -82,6 +82,10 @@ class SphereSimulator {
   std::vector<double> jx_, jcur_, jalt_, base_;
   Ldl ldl_;
   bool analyzed_ = false;
+  bool have_factor_ = false;  // ldl_ holds a factor from an earlier step (jacobian_reuse)
+  uint64_t factor_modes_ = 0;
+  double factor_h_ = 0;
+  int factor_age_ = 0;
   SphereState backup_[8];
   double last_correction_ = 0, worst_correction_ = 0;
   double tau_ = 0, drag_ = 0;

@@ -1,0 +1,52 @@
+// A sphere step allocates nothing: the heap allocations of a run do not grow with its steps.
+#include <cassert>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+
+#include "sphere_test.hpp"
+
+static long g_allocs = 0;
+
+void* operator new(std::size_t n) {
+  ++g_allocs;
+  void* p = std::malloc(n ? n : 1);
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace smatwin::sphere;
+
+namespace {
+
+long AllocsOfAdvance(double seconds) {
+  SphereScene sc = sphere_test::Scene(
+      {"drive.settle = \"0.2 s\"", "options.dt = \"5 ms\"", "drive.duration = \"2 s\""});
+  SphereSimulator sim = sphere_test::Sim(sc);
+  sim.Begin(true);
+  auto on = sphere_test::AllOff();
+  on[4] = on[5] = 1.0;  // squash along z: coils, contacts and sliders all change branches
+  long before = g_allocs;
+  sim.Advance(seconds, on, true);
+  long n = g_allocs - before;
+  SphereResult r = sim.Finish();
+  assert(r.valid);
+  return n;
+}
+
+void test_allocations_do_not_grow_with_steps() {
+  long a1 = AllocsOfAdvance(0.3), a2 = AllocsOfAdvance(0.9);
+  std::printf("  %ld allocations for 0.3 s, %ld for 0.9 s\n", a1, a2);
+  assert(a2 == a1);
+  std::printf("ok no allocation per step\n");
+}
+
+}  // namespace
+
+int main() {
+  setvbuf(stdout, nullptr, _IONBF, 0);
+  test_allocations_do_not_grow_with_steps();
+  return 0;
+}

@@ -1,0 +1,100 @@
+// Sphere internal forces: zero net force and moment (rings, hinges, coils, active and
+// passive), and the hinge gradients against finite differences.
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "sphere/sphere_hinge.hpp"
+#include "sphere_test.hpp"
+
+using namespace smatwin;
+using namespace smatwin::sphere;
+
+namespace {
+
+void test_internal_forces_balance() {
+  SphereScene sc = sphere_test::Scene({"rings.b_bend = \"1e-5 N*m*s/rad\""});
+  SphereModel m = CompileSphere(sc, SphereChannelNames(), {});
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Vec q = m.q0, v = Vec::Zero(3 * m.n), xd(m.segs.size()), F(m.coils.size());
+  for (int d = 0; d < q.size(); ++d) q[d] += 2e-4 * u(rng), v[d] = 0.05 * u(rng);
+  for (int s = 0; s < xd.size(); ++s) xd[s] = m.segs[s].xd0 * (0.5 + 0.5 * u(rng));
+  for (int c = 0; c < F.size(); ++c) F[c] = 0.3 + 0.3 * u(rng);
+  for (double h : {0.0, 2e-3}) {  // explicit law and the implicit (condensed) form
+    Vec f(3 * m.n), xdn(m.segs.size());
+    SphereForceOut out;
+    out.f = &f;
+    out.xd_new = &xdn;
+    out.h = h;
+    SphereInternalForces(m, q, v, xd, F, out);
+    Vec3 sum = Vec3::Zero(), mom = Vec3::Zero();
+    double scale = 0, total = 0;
+    for (int p = 0; p < m.n; ++p) {
+      sum += f.segment<3>(3 * p);
+      mom += P3(q, p).cross(f.segment<3>(3 * p));
+      scale = std::max(scale, f.segment<3>(3 * p).norm());
+      total += f.segment<3>(3 * p).norm();
+    }
+    std::printf("  h=%g: |sum f| = %.3g N, |moment| = %.3g N*m, largest force %.3g N\n", h,
+                sum.norm(), mom.norm(), scale);
+    assert(scale > 1e-3);  // the check is not vacuous
+    assert(sum.norm() < 1e-12 * total);
+    assert(mom.norm() < 1e-12 * total * 0.1);
+  }
+  std::printf("ok internal forces sum to zero force and zero moment\n");
+}
+
+void test_hinge_gradients() {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double R = 0.045;
+  for (int trial = 0; trial < 20; ++trial) {
+    Vec3 x[5];
+    const double ph[5] = {-M_PI / 2, -M_PI / 16, 0, M_PI / 16, M_PI / 2};
+    for (int k = 0; k < 5; ++k)
+      x[k] = R * Vec3(std::cos(ph[k]), std::sin(ph[k]), 0) + 4e-3 * Vec3(u(rng), u(rng), u(rng));
+    HingeEval he = EvalHinge(x[0], x[1], x[2], x[3], x[4], true);
+    const double eps = 1e-7;
+    for (int k = 0; k < 5; ++k)
+      for (int c = 0; c < 3; ++c) {
+        Vec3 y[5] = {x[0], x[1], x[2], x[3], x[4]};
+        y[k][c] += eps;
+        HingeEval a = EvalHinge(y[0], y[1], y[2], y[3], y[4], false);
+        y[k][c] -= 2 * eps;
+        HingeEval b = EvalHinge(y[0], y[1], y[2], y[3], y[4], false);
+        const double dt = (a.theta - b.theta) / (2 * eps), dp = (a.psi - b.psi) / (2 * eps);
+        assert(std::fabs(dt - he.gt[k][c]) < 1e-5 * (1 + std::fabs(dt)));
+        assert(std::fabs(dp - he.gp[k][c]) < 1e-5 * (1 + std::fabs(dp)));
+      }
+  }
+  std::printf("ok hinge gradients agree with finite differences\n");
+}
+
+void test_hinge_survives_concave_joint() {
+  // A joint pulled inward past flat (a coil squashing the ring): theta goes negative
+  // continuously, psi stays 0 in the plane (the joint's own binormal would flip here).
+  const double R = 0.045, a = M_PI / 16;
+  Vec3 xa(R * std::cos(-M_PI / 2), R * std::sin(-M_PI / 2), 0);
+  Vec3 xb(R * std::cos(M_PI / 2), R * std::sin(M_PI / 2), 0);
+  Vec3 xi(R * std::cos(-a), R * std::sin(-a), 0), xk(R * std::cos(a), R * std::sin(a), 0);
+  double prev = 1.0;
+  for (double r = R; r > 0.8 * R; r -= 0.001) {
+    HingeEval he = EvalHinge(xa, xi, Vec3(r, 0, 0), xk, xb, false);
+    assert(he.theta < prev && std::fabs(he.psi) < 1e-12);
+    prev = he.theta;
+  }
+  assert(prev < 0);
+  std::printf("ok hinge angle stays signed through a concave joint\n");
+}
+
+}  // namespace
+
+int main() {
+  setvbuf(stdout, nullptr, _IONBF, 0);
+  test_internal_forces_balance();
+  test_hinge_gradients();
+  test_hinge_survives_concave_joint();
+  return 0;
+}
