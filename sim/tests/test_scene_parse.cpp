@@ -104,6 +104,8 @@ void test_shipped_scenes_parse() {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(SMATWIN_SCENES)) {
     if (e.path().extension() != ".toml") continue;
+    // Sphere scenes ([robot] kind = "sphere") have their own reader: test_sphere_scene.
+    if (e.path().filename().string().rfind("sphere-", 0) == 0) continue;
     SceneDef s = LoadScene(e.path().string());
     assert(!s.name.empty() && !s.drive.table.empty() && !s.drive.pattern.empty());
     std::printf("  %s: %s, pattern %s, dt %g s\n", e.path().filename().c_str(), s.name.c_str(),

@@ -2,6 +2,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 
@@ -39,6 +40,17 @@ void test_good_scene_reads() {
                         "terrain.slope = \"10 deg\"", "rings.thickness = \"0.08 mm\""});
   assert(s2.robot.octant[0] == -1 && s2.robot.octant[1] == -1 && s2.robot.octant[2] == 1);
   assert(std::abs(s2.terrain.slope - 10 * M_PI / 180) < 1e-12 && s2.rings.thickness == 0.08e-3);
+  // Every shipped sphere scene reads (the planar reader's test skips them).
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(SMATWIN_SCENES)) {
+    const std::string f = e.path().filename().string();
+    if (e.path().extension() != ".toml" || f.rfind("sphere-", 0) != 0) continue;
+    assert(IsSphereSceneFile(e.path().string()));
+    SphereScene s = LoadSphereScene(e.path().string());
+    assert(!s.name.empty() && !s.drive.pattern.empty());
+    ++n;
+  }
+  assert(n >= 6);
   assert(IsSphereSceneFile(SMATWIN_SCENES "/sphere-transition.toml"));
   assert(!IsSphereSceneFile(SMATWIN_SCENES "/bf-crawl.toml"));
   std::printf("ok good sphere scenes read\n");
