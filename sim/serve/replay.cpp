@@ -13,6 +13,7 @@
 #include "scene.hpp"
 #include "serve.hpp"
 #include "sim.hpp"
+#include "sphere/sphere_cli.hpp"
 
 #ifndef SMATWIN_DEFAULT_SCENE
 #define SMATWIN_DEFAULT_SCENE "sim/scenes/bf-crawl.toml"
@@ -206,7 +207,17 @@ int ReplayMain(const std::vector<std::string>& args) {
 
   // The motion the recorded edges cause: the robot settles, then each channel is driven at
   // the level the recording gives from the run's start on.
-  SceneDef sc = LoadScene(scene_path, sets);
+  // A sphere scene ([robot] kind = "sphere") predicts the spherical robot's motion instead.
+  const bool is_sphere = sphere::IsSphereSceneFile(scene_path, sets);
+  SceneDef sc;
+  sphere::SphereScene ssc;
+  if (is_sphere) {
+    ssc = sphere::LoadSphereScene(scene_path, sets);
+    sc.name = ssc.name;
+    sc.path = ssc.path;
+  } else {
+    sc = LoadScene(scene_path, sets);
+  }
   const double tick_s = table.tick_us * 1e-6;
   uint64_t span = end - start;
   if (!duration.empty()) {
@@ -223,29 +234,39 @@ int ReplayMain(const std::vector<std::string>& args) {
     for (int c = 0; c < table.channel_count; ++c)
       if (sma_step_duty(&table, static_cast<uint16_t>(pp.first_step + s), static_cast<uint8_t>(c)))
         driven[c] = true;
-  Simulator sim(sc, names, driven);
-  sim.Begin(false);
   std::vector<Edge> drive = rec.edges;
   std::stable_sort(drive.begin(), drive.end(),
                    [](const Edge& a, const Edge& b) { return a.tick < b.tick; });
-  std::array<double, SMA_MAX_CHANNELS> on{};
-  const uint64_t stop = start + span;
-  uint64_t t = start;
-  size_t k = 0;
-  while (k < drive.size() && drive[k].tick <= start) {  // levels at the start boundary
-    on[drive[k].channel] = drive[k].level;
-    ++k;
-  }
-  while (t < stop) {
-    uint64_t next = k < drive.size() ? std::min<uint64_t>(drive[k].tick, stop) : stop;
-    if (next > t) sim.Advance((next - t) * tick_s, on, false);
-    t = next;
-    while (k < drive.size() && drive[k].tick == t) {
+  auto play = [&](auto& sim) {  // the planar or the spherical simulator
+    sim.Begin(false);
+    std::array<double, SMA_MAX_CHANNELS> on{};
+    const uint64_t stop = start + span;
+    uint64_t t = start;
+    size_t k = 0;
+    while (k < drive.size() && drive[k].tick <= start) {  // levels at the start boundary
       on[drive[k].channel] = drive[k].level;
       ++k;
     }
+    while (t < stop) {
+      uint64_t next = k < drive.size() ? std::min<uint64_t>(drive[k].tick, stop) : stop;
+      if (next > t) sim.Advance((next - t) * tick_s, on, false);
+      t = next;
+      while (k < drive.size() && drive[k].tick == t) {
+        on[drive[k].channel] = drive[k].level;
+        ++k;
+      }
+    }
+  };
+  RunResult r;
+  if (is_sphere) {
+    sphere::SphereSimulator sim(ssc, names, driven);
+    play(sim);
+    r = sphere::ToPlanarResult(sim.Finish());  // com_*[1] is the height z
+  } else {
+    Simulator sim(sc, names, driven);
+    play(sim);
+    r = sim.Finish();
   }
-  RunResult r = sim.Finish();
   for (const std::string& n : notes) warnings.push_back(n);
   for (const std::string& w : r.warnings) warnings.push_back(w);
 

@@ -11,6 +11,9 @@
 #include "link.hpp"
 #include "scene.hpp"
 #include "twin_board.hpp"
+#include "sphere/sphere_scene.hpp"
+
+#include <memory>
 
 #ifndef SMATWIN_DEFAULT_SCENE
 #define SMATWIN_DEFAULT_SCENE "sim/scenes/bf-crawl.toml"
@@ -41,6 +44,7 @@ int ServeMain(const std::vector<std::string>& args) {
   unsigned long long exit_after = 0;
   std::vector<std::string> sets;
   TwinBoardOptions opt;
+  bool channels_given = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& f = args[i];
     auto val = [&]() -> std::string {
@@ -58,6 +62,7 @@ int ServeMain(const std::vector<std::string>& args) {
       tcp = static_cast<int>(p);
     } else if (f == "--channels") {
       opt.channels = std::atoi(val().c_str());
+      channels_given = true;
     } else if (f == "--scene") {
       scene_path = val();
     } else if (f == "--flash") {
@@ -90,11 +95,19 @@ int ServeMain(const std::vector<std::string>& args) {
   if (!ok || motion_s < 0)
     throw std::runtime_error("serve: --motion-interval: a time like \"10 ms\" (0: off), not \"" +
                              motion + "\"");
-  SceneDef scene = LoadScene(scene_path, sets);
+  // A sphere scene ([robot] kind = "sphere") makes a 22-channel board driving the sphere.
+  SceneDef scene;
+  std::unique_ptr<sphere::SphereScene> sph;
+  if (sphere::IsSphereSceneFile(scene_path, sets)) {
+    sph = std::make_unique<sphere::SphereScene>(sphere::LoadSphereScene(scene_path, sets));
+    if (!channels_given) opt.channels = 22;
+  } else {
+    scene = LoadScene(scene_path, sets);
+  }
   opt.motion_ticks = static_cast<uint32_t>(motion_s / 100e-6 + 0.5);
   if (motion_s > 0 && opt.motion_ticks == 0) opt.motion_ticks = 1;
 
-  TwinBoard b(scene, opt);
+  TwinBoard b(scene, opt, sph.get());
   SerialLink link;
   if (!pty.empty())
     link.OpenPty(pty);

@@ -71,8 +71,14 @@ bool DecodeMotion(const uint8_t* p, size_t len, MotionSample* out) {
 
 TwinBoard* TwinBoard::current() { return g_current; }
 
-TwinBoard::TwinBoard(const SceneDef& scene, const TwinBoardOptions& opt)
+TwinBoard::TwinBoard(const SceneDef& scene, const TwinBoardOptions& opt,
+                     const sphere::SphereScene* sphere)
     : scene_(scene), opt_(opt) {
+  if (sphere != nullptr) {
+    if (opt.channels != 22)
+      throw std::runtime_error("--channels: the spherical robot has 22 coils: a 22-channel board");
+    sphere_scene_ = std::make_unique<sphere::SphereScene>(*sphere);
+  }
   if (g_current != nullptr) throw std::runtime_error("one virtual board per process");
   // Reset: outputs off before anything else (hal_system.h boot order).
   levels_ = 0;
@@ -86,6 +92,7 @@ TwinBoard::TwinBoard(const SceneDef& scene, const TwinBoardOptions& opt)
   // 22-channel board channels 0..8 (the rest drive nothing).
   for (int c = 0; c < opt.channels; ++c)
     labels_.push_back(c < 9 ? std::string(1, static_cast<char>('A' + c)) : board_.channel_name[c]);
+  if (sphere_scene_) labels_ = sphere::SphereChannelNames();  // the sphere's table order
 
   if (opt.flash.empty()) {
     flash_mem_.assign(2 * kSlotSize, 0xFF);
@@ -143,6 +150,17 @@ std::vector<bool> TwinBoard::DrivenBy(int pattern) const {
 }
 
 void TwinBoard::BuildRobot(const std::vector<bool>& driven) {
+  if (sphere_scene_) {
+    sphere_ = std::make_unique<sphere::SphereSimulator>(*sphere_scene_, labels_, driven);
+    sphere_->Begin(false);
+    sphere_q_ = sphere_->CurrentPose().q;
+    chord_ = false;
+    robot_tick_ = tick_;
+    drive_levels_ = levels_;
+    angle_ = 0;
+    motion_origin_ = tick_;
+    return;
+  }
   sim_ = std::make_unique<Simulator>(scene_, labels_, driven);
   sim_->Begin(false);
   chord_ = sim_->model().has_chord;
@@ -157,12 +175,34 @@ void TwinBoard::AdvanceRobotTo(uint32_t tick) {
   std::array<double, SMA_MAX_CHANNELS> on{};
   for (int c = 0; c < board_.channel_count; ++c) on[c] = (drive_levels_ >> c) & 1u ? 1.0 : 0.0;
   const double tick_s = board_.tick_us * 1e-6;
-  sim_->Advance((tick - robot_tick_) * tick_s, on, false);
+  if (sphere_)
+    sphere_->Advance((tick - robot_tick_) * tick_s, on, false);
+  else
+    sim_->Advance((tick - robot_tick_) * tick_s, on, false);
   robot_tick_ = tick;
 }
 
 MotionSample TwinBoard::Sample() {
   AdvanceRobotTo(tick_);
+  if (sphere_) {
+    MotionSample out;
+    out.tick = tick_;
+    const Eigen::Vector3d com = sphere_->CenterOfMass();
+    out.com_x = com.x();
+    out.com_y = com.z();
+    // Rotation since the last sample about world -y, accumulated (unwrapped).
+    const sphere::Pose pose = sphere_->CurrentPose();
+    const Eigen::AngleAxisd d(pose.q * sphere_q_.inverse());
+    angle_ += d.angle() * d.axis().dot(Eigen::Vector3d(0, -1, 0));
+    sphere_q_ = pose.q;
+    out.angle = angle_;
+    for (const sphere::Anchor3& an : sphere_->state().anchors) out.contacts += an.touching ? 1 : 0;
+    out.force.assign(board_.channel_count, 0.0);
+    const sphere::SphereModel& sm = sphere_->model();
+    for (size_t k = 0; k < sm.coils.size(); ++k)
+      if (sm.coils[k].channel >= 0) out.force[sm.coils[k].channel] = sphere_->state().force[k];
+    return out;
+  }
   const Model& m = sim_->model();
   const State& s = sim_->state();
   MotionSample out;
@@ -253,7 +293,8 @@ void TwinBoard::Tick() {
     // Later runs find the robot as it is.
     const std::vector<bool> d = DrivenBy(fw_.run_pattern);
     const std::string& chord = scene_.coils.chord;
-    const bool want = chord == "on" || (chord == "auto" && d.size() > 8 && d[8]);
+    const bool want =
+        !sphere_ && (chord == "on" || (chord == "auto" && d.size() > 8 && d[8]));  // ring only
     if (!wiring_fixed_ && want != chord_) BuildRobot(d);
     if (wiring_fixed_ && want && !chord_)
       std::fprintf(stderr,

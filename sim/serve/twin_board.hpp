@@ -10,6 +10,7 @@
 
 #include "scene.hpp"
 #include "sim.hpp"
+#include "sphere/sphere_sim.hpp"
 
 extern "C" {
 #include "sma/firmware.h"
@@ -44,7 +45,10 @@ struct TwinBoardOptions {
 // that is alive (constructing a second one while the first lives throws).
 class TwinBoard {
  public:
-  TwinBoard(const SceneDef& scene, const TwinBoardOptions& opt);
+  // With `sphere` set the robot is the spherical one of that scene (22 channels, coils wired
+  // by the table's channel names A100..B0-1-1; `scene` is then unused).
+  TwinBoard(const SceneDef& scene, const TwinBoardOptions& opt,
+            const sphere::SphereScene* sphere = nullptr);
   ~TwinBoard();
   TwinBoard(const TwinBoard&) = delete;
   TwinBoard& operator=(const TwinBoard&) = delete;
@@ -70,6 +74,7 @@ class TwinBoard {
   // The robot at the current tick (builds it if the board has not driven it yet).
   MotionSample Sample();
   const Simulator* robot() const { return sim_.get(); }
+  const sphere::SphereSimulator* sphere_robot() const { return sphere_.get(); }
 
   // hal, called through the C functions in twin_hal.cpp
   void PwmPeriod(const uint16_t* hi, uint8_t n, uint16_t period);
@@ -126,6 +131,11 @@ class TwinBoard {
   uint32_t robot_tick_ = 0;    // the robot has been integrated up to this tick
   uint32_t drive_levels_ = 0;  // channel levels since robot_tick_
   double angle_ = 0;           // unwrapped ring rotation at the last sample
+  // The spherical robot instead (motion frames: com_x = world x, com_y = height z, angle =
+  // rotation about world -y, the ring's counter-clockwise in the x-z plane, unwrapped).
+  std::unique_ptr<sphere::SphereScene> sphere_scene_;
+  std::unique_ptr<sphere::SphereSimulator> sphere_;
+  Eigen::Quaterniond sphere_q_ = Eigen::Quaterniond::Identity();  // at the last sample
   uint32_t motion_origin_ = 0;
 };
 

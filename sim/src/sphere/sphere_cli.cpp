@@ -109,6 +109,33 @@ std::string SphereResultJson(const SphereScene& sc, const std::string& table,
   return o.str();
 }
 
+RunResult ToPlanarResult(const SphereResult& s) {
+  RunResult r;
+  r.valid = s.valid;
+  r.warnings = s.warnings;
+  r.distance_mm = s.distance_mm;
+  r.climb_mm = s.climb_mm;
+  r.rise_mm = s.rise_mm;
+  r.jump_height_mm = s.jump_height_mm;
+  r.clearance_mm = s.clearance_mm;
+  r.sim_s = s.sim_s;
+  r.wall_s = s.wall_s;
+  r.steps = s.steps;
+  r.newton_iters = s.newton_iters;
+  r.factorizations = s.factorizations;
+  r.force_evals = s.force_evals;
+  r.step_splits = s.step_splits;
+  r.particles = s.particles;
+  r.coils = s.coils;
+  r.segments = s.segments;
+  r.max_penetration_mm = s.max_penetration_mm;
+  r.max_coil_force_mN = s.max_coil_force_mN;
+  r.com_start[0] = s.com_start[0], r.com_start[1] = s.com_start[2];
+  r.com_end[0] = s.com_end[0], r.com_end[1] = s.com_end[2];
+  r.table_crc = s.table_crc;
+  return r;
+}
+
 int SphereMain(const CliArgs& a) {
   SphereScene sc = LoadSphereScene(a.scene, a.sets);
   if (!a.table.empty()) sc.drive.table = a.table;
@@ -119,17 +146,21 @@ int SphereMain(const CliArgs& a) {
     for (double x : m.pmass) mt += x;
     Ldl ldl;
     ldl.Analyze(m.jac);
+    std::string wiring;
+    for (const SphereCoil& c : m.coils)
+      wiring += (wiring.empty() ? "" : ", ") + Str(c.name) + ": " + std::to_string(c.channel);
     std::printf(
         "{\"scene\": %s, \"robot\": \"sphere\", \"table\": %s, \"particles\": %d, "
         "\"shell_particles\": %d, \"segments\": %zu, \"coils\": %zu, \"mass_g\": %s, "
         "\"strip_width_mm\": %s, \"strip_thickness_mm\": %s, \"k_stretch_N_per_m\": %s, "
         "\"k_in_N_m_per_rad\": %s, \"k_out_N_m_per_rad\": %s, \"EI_in_N_m2\": %s, "
-        "\"EI_out_N_m2\": %s, \"GJ_N_m2\": %s, \"nnz_jacobian\": %zu, \"nnz_factor\": %d}\n",
+        "\"EI_out_N_m2\": %s, \"GJ_N_m2\": %s, \"nnz_jacobian\": %zu, \"nnz_factor\": %d, "
+        "\"channel_of_coil\": {%s}}\n",
         Str(a.scene).c_str(), Str(sim.table_path()).c_str(), m.n, m.n_shell, m.segs.size(),
         m.coils.size(), Num(1e3 * mt).c_str(), Num(1e3 * m.strip_width).c_str(),
         Num(1e3 * sc.rings.thickness).c_str(), Num(m.k_stretch).c_str(), Num(m.k_in).c_str(),
         Num(m.k_out).c_str(), Num(m.ei_in).c_str(), Num(m.ei_out).c_str(), Num(m.gj).c_str(),
-        m.jac.x.size(), ldl.nnz_l());
+        m.jac.x.size(), ldl.nnz_l(), wiring.c_str());
     return 0;
   }
   if (a.cmd == "run") {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "sim.hpp"
 #include "sphere/sphere_sim.hpp"
 
 namespace smatwin {
@@ -17,6 +18,9 @@ struct CliArgs {
 };
 
 int SphereMain(const CliArgs& a);
+// The metrics the planar result carries (smatwin replay prints them): com_*[0] is x, com_*[1]
+// the height z.
+RunResult ToPlanarResult(const SphereResult& s);
 // The run's JSON object (keys of the planar run where they mean the same).
 std::string SphereResultJson(const SphereScene& sc, const std::string& table,
                              const SphereResult& r);

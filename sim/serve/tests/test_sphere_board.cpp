@@ -1,0 +1,193 @@
+// The virtual board with a sphere scene: smatwin-22, the sphere table's edges on schedule, and
+// the spherical robot moving under the coils the firmware drives (motion frames).
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+
+#include "edges.hpp"
+#include "sphere/sphere_scene.hpp"
+#include "twin_board.hpp"
+
+extern "C" {
+#include "sma/proto.h"
+}
+
+using namespace smatwin;
+
+namespace {
+
+struct Frame {
+  uint8_t type, seq;
+  std::vector<uint8_t> payload;
+};
+
+// The host side of the link on the board's rings (as test_twin_board.cpp).
+struct Host {
+  TwinBoard& b;
+  uint8_t seq = 40;
+  std::vector<uint8_t> in;
+  std::vector<Frame> other;
+  void Send(uint8_t type, const std::vector<uint8_t>& payload) {
+    std::vector<uint8_t> f(SMA_FRAME_HDR + payload.size() + SMA_FRAME_CRC);
+    f[0] = type;
+    f[1] = seq;
+    f[2] = 0;
+    std::copy(payload.begin(), payload.end(), f.begin() + SMA_FRAME_HDR);
+    std::vector<uint8_t> wire(SMA_COBS_MAX(f.size()) + 1);
+    size_t n = sma_frame_build(f.data(), payload.size(), wire.data(), wire.size());
+    b.Receive(wire.data(), n);
+  }
+  std::vector<Frame> Drain() {
+    in.insert(in.end(), b.TxData(), b.TxData() + b.TxUsed());
+    b.TxConsume(b.TxUsed());
+    std::vector<Frame> out;
+    for (;;) {
+      auto z = std::find(in.begin(), in.end(), 0);
+      if (z == in.end()) break;
+      std::vector<uint8_t> chunk(in.begin(), z);
+      in.erase(in.begin(), z + 1);
+      int n = sma_cobs_decode(chunk.data(), chunk.size());
+      assert(n >= 7);
+      out.push_back(
+          {chunk[0], chunk[1], std::vector<uint8_t>(chunk.begin() + 3, chunk.begin() + n - 4)});
+    }
+    return out;
+  }
+  Frame Call(uint8_t type, const std::vector<uint8_t>& payload = {}) {
+    Send(type, payload);
+    for (int i = 0; i < 100; ++i) {
+      b.Poll();
+      for (Frame& f : Drain()) {
+        if (f.type == (type | 0x80) && f.seq == seq) {
+          ++seq;
+          return f;
+        }
+        other.push_back(f);
+      }
+    }
+    assert(false && "no reply");
+    return {};
+  }
+};
+
+std::vector<uint8_t> U32(uint32_t v) {
+  return {static_cast<uint8_t>(v), static_cast<uint8_t>(v >> 8), static_cast<uint8_t>(v >> 16),
+          static_cast<uint8_t>(v >> 24)};
+}
+
+void Upload(Host& h, const std::vector<uint8_t>& t) {
+  uint32_t crc;
+  std::memcpy(&crc, t.data() + t.size() - 4, 4);
+  std::vector<uint8_t> p = U32(static_cast<uint32_t>(t.size()));
+  std::vector<uint8_t> c = U32(crc);
+  p.insert(p.end(), c.begin(), c.end());
+  assert(h.Call(SMA_MSG_UPLOAD_BEGIN, p).payload[0] == 0);
+  for (size_t off = 0; off < t.size(); off += 256) {
+    std::vector<uint8_t> q = U32(static_cast<uint32_t>(off));
+    q.insert(q.end(), t.begin() + off, t.begin() + std::min(t.size(), off + 256));
+    assert(h.Call(SMA_MSG_UPLOAD_BLOCK, q).payload[0] == 0);
+  }
+  assert(h.Call(SMA_MSG_UPLOAD_END).payload[0] == 0);
+}
+
+void a_sphere_run_drives_the_sphere() {
+  std::ifstream f(SMATWIN_TABLES_DIR "/sphere.bin", std::ios::binary);
+  if (!f) {
+    std::puts("skip: sphere.bin not built (target sim_tables)");
+    return;
+  }
+  std::vector<uint8_t> t((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  sphere::SphereScene ss = sphere::LoadSphereScene(SMATWIN_SCENES "/sphere-transition.toml");
+  TwinBoardOptions o;
+  o.channels = 22;
+  o.motion_ticks = 100;
+  TwinBoard b(SceneDef(), o, &ss);
+  assert(std::string(b.board().name) == "smatwin-22" && b.sphere_robot() != nullptr);
+  Host h{b};
+  assert(h.Call(SMA_MSG_CONNECT).payload[0] == 0);
+  Upload(h, t);
+  assert(h.Call(SMA_MSG_TELEMETRY_CFG, {3}).payload[0] == 0);
+  assert(h.Call(SMA_MSG_RUN, {0}).payload[0] == 0);  // S111_to_S-1-11
+  const uint32_t t0 = b.now();
+  while (b.now() < t0 + 30000) {  // 3 s: step 1 (squash along z) and step 2
+    b.Tick();
+    b.Poll();
+    for (Frame& fr : h.Drain()) h.other.push_back(fr);
+  }
+  std::vector<Edge> seen;
+  std::vector<MotionSample> motion;
+  uint32_t start = 0;
+  for (const Frame& fr : h.other) {
+    if (fr.type == SMA_MSG_TELEMETRY) {
+      for (int i = 0; i < fr.payload[2]; ++i) {
+        const uint8_t* e = &fr.payload[3 + 8 * i];
+        uint32_t tick = e[0] | e[1] << 8 | e[2] << 16 | static_cast<uint32_t>(e[3]) << 24;
+        if (e[4] == 1) seen.push_back({tick, e[5], e[6]});
+        if (e[4] == 5 && e[6] == 1) start = tick;
+      }
+    } else if (fr.type == kMotionFrame) {
+      MotionSample m;
+      assert(DecodeMotion(fr.payload.data(), fr.payload.size(), &m));
+      motion.push_back(m);
+    }
+  }
+  sma_table tab{};
+  sma_error err{};
+  assert(sma_table_validate(&tab, t.data(), static_cast<uint32_t>(t.size()), &err) == SMA_OK);
+  std::vector<Edge> want = ScheduleEdges(tab, 0, start, b.now());
+  assert(start > 0 && !seen.empty());
+  assert(CompareEdges(want, seen, b.now(), EndMode::kNatural, 22).match);
+  assert(motion.size() >= 299 && motion.front().force.size() == 22);
+  // The coils of the pattern's first step (whatever the pattern source says) pull; the
+  // others do not; the robot moves.
+  const sma_pattern& pat = tab.patterns[0];
+  std::vector<bool> first(22, false);
+  for (int c = 0; c < 22; ++c)
+    first[c] = sma_step_duty(&tab, pat.first_step, static_cast<uint8_t>(c)) != 0;
+  double on_min = 1e9, off_max = 0, moved = 0;
+  for (int c = 0; c < 22; ++c) {
+    double fc = 0;
+    for (size_t i = 0; i < motion.size() && motion[i].tick <= start + 15000; ++i)
+      fc = std::max(fc, motion[i].force[c]);
+    if (first[c])
+      on_min = std::min(on_min, fc);
+    else
+      off_max = std::max(off_max, fc);
+  }
+  for (const MotionSample& m : motion)
+    moved =
+        std::max(moved, std::hypot(m.com_x - motion.front().com_x, m.com_y - motion.front().com_y));
+  std::printf(
+      "  step-1 coils pull at least %.0f mN, the others at most %.0f mN; COM moved up to "
+      "%.2f mm; %d contacts at the end\n",
+      1e3 * on_min, 1e3 * off_max, 1e3 * moved, motion.back().contacts);
+  assert(on_min > 0.5 && off_max == 0.0 && moved > 0.5e-3 && motion.back().contacts > 0);
+  std::puts("ok a sphere run on smatwin-22 drives the sphere's coils by name");
+}
+
+void a_sphere_scene_needs_22_channels() {
+  sphere::SphereScene ss = sphere::LoadSphereScene(SMATWIN_SCENES "/sphere-transition.toml");
+  TwinBoardOptions o;
+  o.channels = 9;
+  bool threw = false;
+  try {
+    TwinBoard b(SceneDef(), o, &ss);
+  } catch (const std::exception& e) {
+    threw = std::string(e.what()).find("22") != std::string::npos;
+  }
+  assert(threw);
+  std::puts("ok a sphere scene on a 9-channel board is refused");
+}
+
+}  // namespace
+
+int main() {
+  setvbuf(stdout, nullptr, _IONBF, 0);
+  a_sphere_scene_needs_22_channels();
+  a_sphere_run_drives_the_sphere();
+  return 0;
+}
