@@ -2,6 +2,7 @@
 #include "toml.hpp"
 
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <stdexcept>
 
@@ -154,7 +155,9 @@ class Reader {
       if (clean.empty() || end != clean.c_str() + clean.size())
         Fail(key + ": expected a value (string, number, true/false or array), got '" + tok + "'");
       v.kind = TomlValue::Kind::kNumber;
-      v.is_integer = clean.find_first_of(".eE") == std::string::npos;
+      // strtod also reads nan and inf: never integers (a NaN passes every range check, and
+      // converting it to int is undefined; found by fuzz_scene, fuzz/regressions/scene).
+      v.is_integer = std::isfinite(v.num) && clean.find_first_of(".eE") == std::string::npos;
     }
     return v;
   }

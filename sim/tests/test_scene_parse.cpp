@@ -116,6 +116,16 @@ void test_shipped_scenes_parse() {
   std::printf("ok shipped scenes\n");
 }
 
+// A NaN passes every range check (its comparisons are false) and converting it to int is
+// undefined: nan and inf are numbers but never integers (found by fuzz_scene).
+void test_nan_and_inf_are_not_integers() {
+  for (const char* v : {"nan", "-nan", "inf", "+inf"}) {
+    std::string e = ErrorOf(std::string(kMin) + "[shell]\nparticles = " + v + "\n");
+    assert(e == "scene.toml:5: shell.particles: expected an integer");
+  }
+  std::printf("ok nan and inf are not integers\n");
+}
+
 }  // namespace
 
 int main() {
@@ -126,5 +136,6 @@ int main() {
   test_overrides_replace_keys();
   test_quantity_needs_exactly_one_space_and_a_known_unit();
   test_shipped_scenes_parse();
+  test_nan_and_inf_are_not_integers();
   return 0;
 }
