@@ -252,6 +252,7 @@ bool Simulator::StepImplicitSplit(State& s, double h, RunResult& res, int depth)
   b.v = s.v;
   b.xd = s.xd;
   b.anchors = s.anchors;
+  ws_.tension_backup[depth] = ws_.tension;  // an attempt's implicit correction moves it
   // The constraint projects accepted steps only (not an attempt that is redone as halves).
   if (StepImplicit(s, h, res)) return Constrain(s, h, res), true;
   if (depth >= m.scene.options.newton_split) return Constrain(s, h, res), false;
@@ -260,6 +261,7 @@ bool Simulator::StepImplicitSplit(State& s, double h, RunResult& res, int depth)
   s.v = b.v;
   s.xd = b.xd;
   s.anchors = b.anchors;
+  ws_.tension = ws_.tension_backup[depth];
   const double tau0 = tau_;
   bool ok = StepImplicitSplit(s, 0.5 * h, res, depth + 1);
   for (size_t g = 0; g < m.segs.size(); ++g) {

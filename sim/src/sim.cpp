@@ -112,6 +112,7 @@ void Simulator::Begin(bool record_traj) {
   ws_.jalt = ws_.base;
   ws_.proj.Resize(static_cast<int>(m.springs.size()));
   ws_.tension.setZero(static_cast<int>(m.springs.size()));
+  for (Vec& t : ws_.tension_backup) t.setZero(static_cast<int>(m.springs.size()));
   if (m.stretch_constraint && op.integrator == Integrator::kImplicitEuler) {
     const int ne = static_cast<int>(m.springs.size());
     ws_.cY.setZero(nd, ne);

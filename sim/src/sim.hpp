@@ -55,6 +55,7 @@ struct Workspace {
   Ldl ldl;
   StretchProjector proj;  // options.stretch = constraint
   Vec tension;            // N per shell edge: the constraint's tension, carried between steps
+  Vec tension_backup[8];  // per split depth, like `backup`
   // Implicit constraint correction: Y = A^-1 G^T (dofs x edges), S = G Y, its Cholesky factor.
   Eigen::MatrixXd cY, cS;
   Eigen::LLT<Eigen::MatrixXd> cLlt;
