@@ -23,6 +23,24 @@
  */
 static sma_fw fw;
 
+/* Boot outcomes over a run (SMA_FUZZ_STATS=1 prints them at exit). */
+static unsigned long booted_slot[3], valid_slots[3], abandoned;
+
+static void print_stats(void) {
+  fprintf(stderr,
+          "fuzz_store stats: booted slot 0: %lu, slot 1: %lu, none: %lu; inputs with 0/1/2 valid "
+          "slots: %lu/%lu/%lu; %lu abandoned\n",
+          booted_slot[0], booted_slot[1], booted_slot[2], valid_slots[0], valid_slots[1],
+          valid_slots[2], abandoned);
+}
+
+int LLVMFuzzerInitialize(int *argc, char ***argv) {
+  (void)argc;
+  (void)argv;
+  if (getenv("SMA_FUZZ_STATS") != NULL) atexit(print_stats);
+  return 0;
+}
+
 void hal_wdt_kick(void) {
   fake_kicks++;
   fuzz_poll_hook();
@@ -100,6 +118,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   fuzz_bounded = 1;
   if (setjmp(fuzz_escape) != 0) {
     fuzz_bounded = 0;
+    abandoned++;
     return 0; /* a table too slow to validate for fuzzing: abandoned */
   }
   for (i = 0; i < 2u; i++) {
@@ -116,6 +135,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     FUZZ_CHECK(fw.store.slot[i].valid == (uint8_t)valid[i], "slot %u valid=%u, expected %d", i,
                fw.store.slot[i].valid, valid[i]);
   }
+  booted_slot[want == SMA_STORE_NONE ? 2 : want]++;
+  valid_slots[valid[0] + valid[1]]++;
   FUZZ_CHECK(fw.store.active == want, "boot picked slot %u, expected %u", fw.store.active, want);
   FUZZ_CHECK(fw.have_table == (want != SMA_STORE_NONE), "have_table %d", (int)fw.have_table);
   if (want != SMA_STORE_NONE) {

@@ -20,6 +20,25 @@
 
 static uint8_t buf[MAX_IN];
 
+/* Verdicts over a run (SMA_FUZZ_STATS=1 prints them at exit): which checks the inputs reach. */
+static unsigned long verdicts[SMA_E__COUNT], abandoned;
+
+static void print_stats(void) {
+  unsigned i;
+  fprintf(stderr, "fuzz_table stats: %lu abandoned (run check too long), verdicts:", abandoned);
+  for (i = 0; i < (unsigned)SMA_E__COUNT; i++) {
+    if (verdicts[i]) fprintf(stderr, " %s=%lu", sma_err_name((sma_err)i), verdicts[i]);
+  }
+  fprintf(stderr, "\n");
+}
+
+int LLVMFuzzerInitialize(int *argc, char ***argv) {
+  (void)argc;
+  (void)argv;
+  if (getenv("SMA_FUZZ_STATS") != NULL) atexit(print_stats);
+  return 0;
+}
+
 /* Location rules of pattern-table.md section 3 for a refused table of `len` bytes. */
 static void check_error(const sma_error *e, sma_err code, uint32_t len) {
   FUZZ_CHECK(code > SMA_OK && code < SMA_E__COUNT, "undocumented code %d", (int)code);
@@ -140,9 +159,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
 
   fuzz_polls = 0;
   fuzz_bounded = 1;
-  if (setjmp(fuzz_escape) != 0) return 0; /* run check too long for fuzzing: abandoned */
+  if (setjmp(fuzz_escape) != 0) { /* run check too long for fuzzing: abandoned */
+    abandoned++;
+    return 0;
+  }
   r = sma_table_validate_poll(&t, buf, len, &e, bounded_poll, NULL);
   fuzz_bounded = 0;
+  verdicts[r]++;
   /* The structural parse is the validator's first half: same verdict unless the run check
    * is what refused it. */
   rp = sma_table_parse(&tp, buf, len, &ep);
