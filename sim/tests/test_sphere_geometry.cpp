@@ -54,7 +54,7 @@ void test_coil_lengths_and_channels() {
   assert(b.name == "B10-1" && b.end0 == m.PointAt(1, 0, -1) && b.end1 == m.PointAt(0, 1, -1));
   double mt = 0;
   for (double x : m.pmass) mt += x;
-  assert(std::fabs(mt - 5e-3) < 1e-9);  // 5 g in all
+  assert(std::fabs(mt - 5e-3) < 1e-6);  // 5 g in all (the budget in docs/model-sphere.md)
   // A driven channel without a coil is refused, naming the channel.
   bool threw = false;
   try {

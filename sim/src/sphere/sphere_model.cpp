@@ -167,6 +167,9 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
     c.end1 = p1;
     c.length = (pos[p1] - pos[p0]).norm();
     c.seg0 = static_cast<int>(m.segs.size());
+    // Each end on a ring carries its crimp and part of the coil's wire (end_mass).
+    if (p0 < m.n_shell) mass[p0] += sc.end_mass;
+    if (p1 < m.n_shell) mass[p1] += sc.end_mass;
     c.nseg = nseg;
     int prev = p0;
     for (int s = 0; s < nseg; ++s) {

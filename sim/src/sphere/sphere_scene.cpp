@@ -230,11 +230,23 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
            "the strip would be " + std::to_string(width * 1e3) + " mm wide, narrower than thick");
 
   CoilDef& co = sc.coils;
-  co.d_on = co.d_off = 0.600;  // BMX200
+  // BMX200 (docs/model-sphere.md; the planar steel ring's scaling, docs/model-steel.md): eq. 5
+  // rates and force of the paper; passive constants x (0.2/0.1)^2 x 20/45 from the BMX100's,
+  // the slider limit with the force (x4); masses from the 0.086 g of wire of a 45 mm coil.
+  co.d_on = co.d_off = 0.600;
   co.f_max = 0.600;
+  const double scale = 4.0 * 20.0 / 45.0;
+  co.k *= scale;
+  co.b *= scale;
+  co.c *= scale;
+  co.k_memory *= scale;
+  co.slider_limit *= 4.0;
+  co.inner_mass = 0.086e-3 / 3.0;  // 2/3 of the wire on the 2 inner particles
+  co.centre_mass = 0.628e-3;       // hub 0.1 g + 18 crimps + 18 coil ends
   r.Integer("coils.segments", &co.segments, 1, 8);
   r.Quantity("coils.inner_mass", "mass", &co.inner_mass, 1e-7, 1.0);
   r.Quantity("coils.centre_mass", "mass", &co.centre_mass, 1e-7, 1.0);
+  r.Quantity("coils.end_mass", "mass", &sc.end_mass, 0.0, 1.0);
   r.Quantity("coils.k", "stiffness", &co.k, 1e-6, 1e7);
   r.Quantity("coils.b", "damping", &co.b, 0.0, 1e4);
   r.Quantity("coils.c", "damping", &co.c, 1e-6, 1e6);

@@ -13,7 +13,7 @@ namespace sphere {
 struct RingsDef {
   int particles = 32;         // per ring, a multiple of 8 (axial and 45-degree points)
   double radius = 0.045;      // m
-  double mass = 2.5e-3;       // kg, all three rings (docs/model-sphere.md: the mass split)
+  double mass = 2.348e-3;     // kg, the three strips (docs/model-sphere.md: the 5 g budget)
   double thickness = 0.1e-3;  // m, strip thickness t (radial); the width follows from the mass
   double density = 7850.0;    // kg/m^3, spring steel
   double young = 200e9;       // Pa
@@ -43,7 +43,8 @@ struct SphereScene {
   DriveDef drive;
   OptionsDef options;  // implicit_euler only; fidelity full or pwm_average
   RobotDef robot;
-  int jacobian_reuse = 20;  // steps an implicit factor may serve (0: refactorise every step)
+  double end_mass = 0.02933e-3;  // kg at each coil end on a ring: crimp + 1/6 of the coil wire
+  int jacobian_reuse = 20;       // steps an implicit factor may serve (0: refactorise every step)
 };
 
 // True when the scene file has `[robot] kind = "sphere"` (main.cpp dispatches on it). Reads
