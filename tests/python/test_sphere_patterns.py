@@ -109,36 +109,50 @@ def test_labels_are_checked():
         s.octant([0.0, 1.0, 1.0])
     with pytest.raises(ValueError, match="not neighbours"):
         s.transition_steps("S111", "S-1-1-1")
+    with pytest.raises(ValueError, match="not between"):
+        s.vertex_steps("S111", "S-1-11", middle="S11-1")
 
 
 # ---- the design rule, and the patterns are exactly it ----
 
 
-def test_the_vertex_transition_is_the_geometric_design(src):
+def test_the_vertex_transition_is_two_pivots_around_a001(src):
     st = steps_of(src, "S111_to_S-1-11")
-    assert st[:5] == s.transition_steps("S111", "S-1-11")
+    assert st[:5] == s.vertex_steps("S111", "S-1-11")
     assert st[5] == []  # the rest
-    assert st[0] == ["A001", "A00-1", "A101", "A011"]  # squash on A001, lead contacts
+    assert s.vertex_of("S111", "S-1-11") == "A001"
+    # over the ends of A011 (to S-111) then A-101: both edges meet at A001, a vertex of all three
+    assert st[0] == ["A011", "A0-1-1"] and st[3][:2] == ["A-101", "A10-1"]
+    for label in ("S111", "S-111", "S-1-11"):
+        assert "A001" in s.vertices(label)
+    # the second pivot's squash is already held by the first pivot's step 3
+    assert set(st[3][:2]) <= set(st[2])
 
 
 def test_crawl_x_is_eight_pivots_that_return_to_s111(src):
     ch = chain(steps_of(src, "crawl_x"), "S111", 3, 3)
     assert len(ch) == 8 and ch[-1][1] == "S111"
     for (cur, tgt, block), nxt in zip(ch, ch[1:] + ch[:1], strict=True):
-        assert block == s.transition_steps(cur, tgt)[:3], (cur, tgt)
-        assert len(set(s.digits(block[0][0])) & {0}) == 1  # over a diagonal end
+        assert block == s.pivot_steps(cur, tgt), (cur, tgt)
+        assert s.digits(block[0][0]).count(0) == 1  # over a diagonal end
         assert nxt[1] != cur  # never straight back
         # the next pivot's squash is held on from this block's last step (the hand-over)
         assert set(nxt[2][0]) <= set(block[2])
 
 
-def test_climb_x_is_eight_vertex_transitions_that_return_to_s111(src):
-    ch = chain(steps_of(src, "climb_x"), "S111", 6, 5)
-    assert len(ch) == 8 and ch[-1][1] == "S111"
-    for cur, tgt, block in ch:
-        assert block[:5] == s.transition_steps(cur, tgt), (cur, tgt)
-        assert block[5] == []
-        assert s.digits(block[0][0]).count(0) == 2  # over a vertex
+def test_climb_x_is_the_crawl_chain_in_four_vertex_transitions(src):
+    st = steps_of(src, "climb_x")
+    crawl = [t for _, t, _ in chain(steps_of(src, "crawl_x"), "S111", 3, 3)]
+    assert len(st) == 24
+    cur, seen = "S111", []
+    for k in range(0, 24, 6):
+        middle = _flip(cur, st[k][0])
+        tgt = _flip(middle, st[k + 3][0])
+        assert st[k : k + 5] == s.vertex_steps(cur, tgt, middle), (cur, middle, tgt)
+        assert st[k + 5] == []
+        seen += [middle, tgt]
+        cur = tgt
+    assert seen == crawl  # the same octants as crawl_x, two pivots per transition
 
 
 def test_the_jumps_squash_on_the_bottom_pole_and_hold_with_the_b_square(src):
@@ -160,14 +174,11 @@ def test_the_jumps_squash_on_the_bottom_pole_and_hold_with_the_b_square(src):
 
 @pytest.mark.parametrize("slope", [0.0, 10.0])
 def test_the_vertex_transition_ends_in_s_1_11_in_the_quasi_static_model(src, slope):
-    out = s.play(steps_of(src, "S111_to_S-1-11"), "S111", 12.0, yaw_deg=-120, slope_deg=slope)
-    up = s.direction("A001")
-    tilt = [math.degrees(math.acos(min(1.0, float(np.dot(o["down"], up))))) for o in out]
-    assert tilt[0] == pytest.approx(54.7, abs=0.1) and tilt[1] < 25  # step 1 tips toward A001
-    assert out[2]["octant"] == "S-1-11"  # step 2 takes it over the vertex
+    out = s.play(steps_of(src, "S111_to_S-1-11"), "S111", 12.0, yaw_deg=-150, slope_deg=slope)
+    assert out[3]["octant"] == "S-111"  # the first pivot, over the end of A011
     assert out[-1]["octant"] == "S-1-11"
     assert out[-1]["contacts"] == sorted(s.diagonal_contacts("S-1-11"))
-    assert out[-1]["com_mm"][0] > 60  # uphill (world +x at yaw -120 degrees)
+    assert out[-1]["com_mm"][0] > 60  # uphill (world +x at yaw -150 degrees)
 
 
 def test_crawl_x_advances_along_x_in_the_quasi_static_model(src):
@@ -183,11 +194,11 @@ def test_crawl_x_advances_along_x_in_the_quasi_static_model(src):
 def test_climb_x_climbs_10_degrees_in_the_quasi_static_model(src):
     out = s.play(steps_of(src, "climb_x"), "S111", 12.0, slope_deg=10.0)
     assert out[-1]["octant"] == "S111"
-    assert out[-1]["com_mm"][0] > 350  # one cycle: 8 transitions uphill
-    assert out[-1]["com_mm"][2] - out[0]["com_mm"][2] > 350 * math.sin(math.radians(10)) * 0.9
+    assert out[-1]["com_mm"][0] > 200  # one cycle: 8 pivots uphill
+    assert out[-1]["com_mm"][2] - out[0]["com_mm"][2] > 200 * math.sin(math.radians(10)) * 0.9
 
 
-def test_the_jump_squash_stands_the_robot_on_its_bottom_pole(src):
+def test_the_jump_squash_stands_the_robot_on_its_bottom_pole_in_the_quasi_static_model(src):
     out = s.play(steps_of(src, "jump_a")[:1], "S11-1", 12.0, relax=False)
     assert out[-1]["where"] == "vertex A00-1"
     corners = {e for ends in s.JUMP_ENDS.values() for e in ends}

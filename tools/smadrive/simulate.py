@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import tempfile
 import time
@@ -26,6 +27,24 @@ from smadrive.boards import ROOT, TWIN_EXE
 from smadrive.errors import SimulationError, SmadriveError, TableRefusedError, TargetMissingError
 
 DEFAULT_SCENE = ROOT / "sim" / "scenes" / "bf-crawl.toml"
+# A 22-channel table is the sphere's (tools/patterns/sphere.toml): its default scene.
+SPHERE_SCENE = ROOT / "sim" / "scenes" / "sphere-crawl.toml"
+_VARIANT = re.compile(r"^(?P<name>[A-Za-z0-9_.+-]{1,15})@T(?P<k>[1-9][0-9]*)$")
+
+
+def pattern_variant(pattern: str) -> tuple[str, int | None]:
+    """`"jump_a@T3"` -> `("jump_a", 3)`: the pattern with the duration of its step T3 (1-based,
+    the paper's T_k) set by `step`; a plain name -> `(name, None)`. `@` is not a name
+    character (spec 2.6), so the form cannot clash with a pattern's own name."""
+    m = _VARIANT.match(pattern)
+    if m is None:
+        return pattern, None
+    return m["name"], int(m["k"])
+
+
+def default_scene(table: bytes) -> Path:
+    """The scene for a table when none is given: the sphere's for 22 channels, else the ring's."""
+    return SPHERE_SCENE if len(table) > 16 and table[16] == 22 else DEFAULT_SCENE
 
 
 def twin_exe() -> Path:
@@ -52,6 +71,9 @@ def table_for(path: str | Path, pattern: str, step: float | None = None) -> byte
     or a .bin as it is (it must hold the pattern; `step` does not apply)."""
     from smadrive.commands.boardopts import load_table
 
+    name, k = pattern_variant(pattern)
+    if k is not None:
+        return _with_step_duration(path, name, k, step)
     t = load_table(str(path), None if _is_bin(path) else [pattern], step)
     if pattern not in t.pattern_names:
         raise TableRefusedError(
@@ -59,6 +81,45 @@ def table_for(path: str | Path, pattern: str, step: float | None = None) -> byte
             "pick one with --pattern NAME",
         )
     return t.data
+
+
+def _with_step_duration(path: str | Path, name: str, k: int, seconds: float | None) -> bytes:
+    """The table of pattern `name` with step T_k lasting `seconds`, checked again as a board
+    checks it (a duration that breaks a coil limit is refused: TableRefusedError)."""
+    from smadrive.table import TableError, encode, validate
+
+    if seconds is None:
+        raise TableRefusedError(
+            f"{name}@T{k}: no duration given for step T{k}", "give it with --step TIME"
+        )
+    t = validate(table_for(path, name, None))
+    p = t.pattern_index(name)
+    pat = t.patterns[p]
+    if k > pat.step_count:
+        raise TableRefusedError(
+            f"{path}: {name}@T{k}: pattern {name} has {pat.step_count} steps "
+            f"(T1..T{pat.step_count})",
+            "pick a step that exists",
+        )
+    ticks = seconds * 1e6 / t.tick_us
+    periods = round(ticks / t.pwm_period_ticks)
+    if periods < 1 or abs(periods * t.pwm_period_ticks - ticks) > 1e-6:
+        raise TableRefusedError(
+            f"{path}: {name}@T{k}: {seconds:g} s is not a whole number of PWM periods "
+            f"({t.pwm_period_ticks * t.tick_us / 1e6:g} s)",
+            "pick a multiple of the PWM period",
+        )
+    i = pat.first_step + k - 1
+    t.steps[i] = (periods * t.pwm_period_ticks, t.steps[i][1])
+    try:
+        data = encode(t)
+        validate(data)  # structure and every pattern's run check, as a board does
+        return data
+    except TableError as e:
+        raise TableRefusedError(
+            f"{path}: {name} with T{k} = {seconds:g} s: {e.message()}",
+            "a board refuses a table that breaks a coil limit; pick another duration",
+        ) from None
 
 
 def _is_bin(path: str | Path) -> bool:
@@ -82,7 +143,7 @@ def run_twin(
     With `ensemble=N`: `smatwin ensemble ... --n N` (N runs from perturbed starts), whose
     distance_mm and jump_height_mm are {mean, std, min, max} objects."""
     exe = twin_exe()
-    scene = Path(scene or DEFAULT_SCENE)
+    scene = Path(scene or default_scene(table))
     if not scene.exists():
         raise SimulationError(f"scene {scene} not found", "give one with --scene FILE")
     with tempfile.TemporaryDirectory(prefix="smadrive-sim-") as tmp:
@@ -162,19 +223,26 @@ def simulate(
         return _simulate_ensemble(path, pattern, step, duration, scene, ensemble)
     t0 = time.monotonic()
     data = table_for(path, pattern, step)
+    name, _ = pattern_variant(pattern)
+    scene = scene or default_scene(data)
+    if plot_dir is not None and scene_kind(scene) == "sphere":
+        raise SimulationError(
+            f"--plot draws the circular robot; {scene} is a sphere scene",
+            "drop --plot (the JSON has the sphere's centre of mass and octants)",
+        )
     traj = None
     tmp = None
     if plot_dir is not None:
         tmp = tempfile.TemporaryDirectory(prefix="smadrive-traj-")
         traj = Path(tmp.name) / "traj.npy"
     try:
-        res = run_twin(data, pattern, duration, scene, traj)
+        res = run_twin(data, name, duration, scene, traj)
         res["pattern"] = pattern
         res["step_s"] = step
         res["duration_s"] = duration
         res["source"] = str(path)
         res["table"] = str(path)  # the twin saw a temporary copy of the compiled table
-        res["scene"] = str(scene or DEFAULT_SCENE)
+        res["scene"] = str(scene)
         if plot_dir is not None:
             import numpy as np  # only for plots: the prediction itself needs no numpy
 
@@ -193,7 +261,8 @@ def simulate(
 def _simulate_ensemble(path, pattern, step, duration, scene, n: int) -> dict:
     t0 = time.monotonic()
     data = table_for(path, pattern, step)
-    r = run_twin(data, pattern, duration, scene, ensemble=n)
+    scene = scene or default_scene(data)
+    r = run_twin(data, pattern_variant(pattern)[0], duration, scene, ensemble=n)
     d, j = r.get("distance_mm") or {}, r.get("jump_height_mm") or {}
     warnings = [f"{r.get('invalid', 0)} of {n} runs not valid"] if r.get("invalid") else []
     return {
@@ -213,9 +282,18 @@ def _simulate_ensemble(path, pattern, step, duration, scene, n: int) -> dict:
         "duration_s": duration,
         "source": str(path),
         "table": str(path),
-        "scene": str(scene or DEFAULT_SCENE),
+        "scene": str(scene),
         "command_wall_s": time.monotonic() - t0,
     }
+
+
+def scene_kind(scene: str | Path) -> str:
+    """The robot of a scene: "sphere" for `[robot] kind = "sphere"`, else "circular"."""
+    try:
+        with open(scene, "rb") as f:
+            return str(tomllib.load(f).get("robot", {}).get("kind", "circular"))
+    except (OSError, tomllib.TOMLDecodeError):
+        return "circular"
 
 
 def shell_particles(scene: str | Path) -> int:

@@ -315,45 +315,80 @@ def where(d, tol: float = 0.05) -> str:
     return ("vertex " if len(small) == 2 else "edge ") + coil_name(v)
 
 
-def transition_steps(start: str, target: str) -> list[list[str]]:
-    """The geometric design of a transition between stable orientations (docs/sphere-patterns.md),
-    as the coil sets of its five driven steps (the rest step is left to the pattern):
+def _signs(label: str) -> list[int]:
+    return [int(x) for x in re.findall(r"-?1", label[1:])]
 
-    - neighbours (one sign flipped): the body crosses over the end X of the diagonal coil the
-      two octants share (the pivot); opposite at a vertex (two signs flipped): over the axial
-      end X of the vertex they share.
-    1. squash along X (X and its opposite): the body tips onto X; over a vertex, also the two
-       current contacts next to X (a squash alone makes both poles of its axis attractive, and
-       on a slope the body can roll downhill onto the other pole);
-    2. overlap: the squashes of step 3 build up while step 1's still hold;
-    3. squash along each target contact nearest X other than X (each with its opposite): the
-       body falls from X toward the target face;
-    4. overlap: the target's remaining contact joins, the opposites still on;
-    5. the target's three contacts: its face flattens, the body settles into it.
+
+def _neg(name: str) -> str:
+    return coil_name([-c for c in digits(name)])
+
+
+def pivot_steps(start: str, target: str) -> list[list[str]]:
+    """The geometric design of a pivot between neighbouring octants (one sign flipped), over
+    the end X of the diagonal coil they share (docs/sphere-patterns.md), as three coil sets:
+
+    1. squash along X (X and its opposite): the body tips up onto X;
+    2. overlap: the squashes of step 3 build up while step 1's still holds;
+    3. squash along the two other contacts of the target face (each with its opposite): the
+       body falls from X onto the target face, whose contacts these are.
+
+    Step 3 holds the squash of the next pivot (over one of those contacts), so pivots chain
+    with no rest between them (as the ring's BF hands one squash to the next).
     """
-    s, t = octant_down(start) * math.sqrt(3), octant_down(target) * math.sqrt(3)
+    s, t = _signs(start), _signs(target)
     flips = [i for i in range(3) if s[i] != t[i]]
-    if len(flips) not in (1, 2):
-        raise ValueError(f"{start} -> {target}: not neighbours nor opposite at a vertex")
-    x = [0 if i in flips else int(s[i]) for i in range(3)]
-    cross = coil_name(x)
-    neg = lambda v: coil_name([-int(round(c)) for c in digits(v)])  # noqa: E731
-    contacts = diagonal_contacts(target)
-    near = [c for c in contacts if c != cross and np.dot(direction(c), direction(cross)) > 0.4]
-    rest = [c for c in contacts if c != cross and c not in near]
-    if len(flips) == 1:  # pivot: X is itself a target contact, and the last to join
-        rest = [cross]
-    pairs = [c for n in near for c in (n, neg(n))]
-    lead = []
-    if len(flips) == 2:
-        lead = [c for c in diagonal_contacts(start) if np.dot(direction(c), direction(cross)) > 0.4]
-    return [
-        [cross, neg(cross), *lead],
-        [cross, neg(cross), *pairs],
-        list(pairs),
-        [*near, *rest, *[neg(n) for n in near]],
-        [*near, *rest],
-    ]
+    if len(flips) != 1:
+        raise ValueError(f"{start} -> {target}: not neighbours (one sign must differ)")
+    cross = coil_name([0 if i in flips else s[i] for i in range(3)])
+    near = [c for c in diagonal_contacts(target) if c != cross]
+    pairs = [c for n in near for c in (n, _neg(n))]
+    return [[cross, _neg(cross)], [cross, _neg(cross), *pairs], pairs]
+
+
+def vertex_steps(start: str, target: str, middle: str | None = None) -> list[list[str]]:
+    """The design of a transition between octants opposite at a vertex V (two signs flipped):
+    two pivots around V, over the two edges that meet at V (V stays a vertex of every face
+    visited), as five coil sets: the first pivot's three steps, then the second pivot's steps
+    2 and 3 (its step 1, the squash on its pivot, is already held by the first pivot's step 3).
+
+    `middle`: the octant between (a neighbour of both); default: flip the first differing
+    sign first (S111 -> S-111 -> S-1-11 around A001).
+
+    A direct roll over V (the down direction through V, the centre at height R) was tried
+    first: the twin does not produce it (docs/sphere-patterns.md)."""
+    s, t = _signs(start), _signs(target)
+    flips = [i for i in range(3) if s[i] != t[i]]
+    if len(flips) != 2:
+        raise ValueError(f"{start} -> {target}: not opposite at a vertex (two signs must differ)")
+    if middle is None:
+        m = list(s)
+        m[flips[0]] = t[flips[0]]
+        middle = "S" + "".join(str(x) for x in m)
+    ms = _signs(middle)
+    if (
+        sum(a != b for a, b in zip(s, ms, strict=True)) != 1
+        or sum(a != b for a, b in zip(ms, t, strict=True)) != 1
+    ):
+        raise ValueError(f"{middle} is not between {start} and {target}")
+    first, second = pivot_steps(start, middle), pivot_steps(middle, target)
+    return first + second[1:]
+
+
+def transition_steps(start: str, target: str) -> list[list[str]]:
+    """Neighbours: `pivot_steps`; opposite at a vertex: `vertex_steps`."""
+    s, t = _signs(start), _signs(target)
+    n = sum(a != b for a, b in zip(s, t, strict=True))
+    if n == 1:
+        return pivot_steps(start, target)
+    if n == 2:
+        return vertex_steps(start, target)
+    raise ValueError(f"{start} -> {target}: not neighbours nor opposite at a vertex")
+
+
+def vertex_of(start: str, target: str) -> str:
+    """The axial coil at the vertex shared by two octants opposite at a vertex."""
+    s, t = _signs(start), _signs(target)
+    return coil_name([s[i] if s[i] == t[i] else 0 for i in range(3)])
 
 
 def play(steps, start: str = "S111", contraction_mm: float = 12.0, yaw_deg: float = 0.0,

@@ -13,7 +13,11 @@ from smadrive.errors import SimulationError
 @click.command("simulate")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--pattern", required=True, metavar="NAME", help="pattern to play")
-@click.option("--step", metavar="TIME", help='step interval of a shift pattern, e.g. "0.2s"')
+@click.option(
+    "--step",
+    metavar="TIME",
+    help='step interval of a shift pattern, e.g. "0.2s" (with --pattern NAME@Tk: step k lasts it)',
+)
 @click.option("--duration", default="10s", show_default=True, metavar="TIME", help="sim time")
 @click.option("--scene", type=click.Path(exists=True, dir_okay=False), help="twin scene .toml")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
@@ -67,6 +71,8 @@ def command(file, pattern, step, duration, scene, as_json, plot, out_dir, ensemb
                 f"{j if j is None else f'{j:.1f}'} mm in {res['sim_s']:g} s simulated "
                 f"({res['wall_s']:.2f} s twin, {res['command_wall_s']:.2f} s total)"
             )
+        if res.get("octant_start") or res.get("octant_end"):  # the sphere twin reports them
+            click.echo(f"octant {res.get('octant_start')} -> {res.get('octant_end')}")
         for w in res.get("warnings", []):
             click.echo(f"warning: {w}", err=True)
         for k, v in res.get("plots", {}).items():
