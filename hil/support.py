@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import struct
 
 import check_trace as ct
@@ -114,32 +115,105 @@ def cut_ticks(events) -> set[int]:
     }
 
 
-def cut_channels(table: bytes, events) -> set[tuple[int, int]]:
+def cut_pairs(table, events, grid: int) -> set[tuple[int, int]]:
     """(tick, channel) of every channel a stop or an external fault (e-stop, heartbeat, ...)
     cut in the very tick of a period boundary after the board had driven it there, for
-    check_limits' `cuts`. In the trace a channel whose scheduled on-time ended at that
-    boundary falls in the same tick, and only the schedule tells the two apart: the
-    reference played up to the boundary (the cut excluded) says which channels were high."""
-    evs = list(events)
+    check_limits' `cuts`: proposed on at that boundary by the pattern running (from its RUN
+    start event and the table) and not held (HOLD events). In the trace a channel whose
+    scheduled on-time ended at that boundary falls in the same tick; only the schedule tells
+    the two apart. `grid`: a boundary tick of the PWM grid the events are on."""
+    t = table if isinstance(table, ct.Table) else ct.parse(table)
+    out: set[tuple[int, int]] = set()
+    cur = None
+    ended = (None, None)  # (tick, run) of the last run end: a fault reports it first
+    held: set[int] = set()
+    for e in events:
+        if e.kind == pr.EV_RUN and e.a == 1:
+            periods, reps = ct.pattern_periods(t, e.channel)
+            cur = (e.tick, periods, reps)
+        elif e.kind == pr.EV_HOLD:
+            (held.add if e.b == 1 else held.discard)(e.channel)
+        elif (e.kind == pr.EV_RUN and e.a == 0 and e.b == 1) or (
+            e.kind == pr.EV_FAULT and e.a >= 96
+        ):
+            x = e.tick
+            on_grid = x >= grid and (x - grid) % t.period == 0
+            # the fault path ends the run (its RUN event) before it reports the FAULT
+            run = cur if cur is not None or e.kind == pr.EV_RUN else (
+                ended[1] if ended[0] == x else None)  # fmt: skip
+            if run is not None and on_grid and x >= run[0]:
+                start, periods, reps = run
+                i = (x - start) // t.period
+                if reps == 0 or i < len(periods) * reps:
+                    duty = periods[i % len(periods)]
+                    out |= {
+                        (x, c)
+                        for c in range(t.channels)
+                        if duty[c] > 0 and c not in held
+                    }
+        if e.kind == pr.EV_RUN and e.a == 0:
+            ended = (e.tick, cur)
+            cur = None
+        if e.kind == pr.EV_FAULT:
+            held.clear()  # the board ends its holds on a fault without an event
+    return out
+
+
+def advance_idle(table, state: list, periods: int) -> None:
+    """The coil state after `periods` idle PWM periods (the board keeps its grid running)."""
+    t = table if isinstance(table, ct.Table) else ct.parse(table)
+    for _ in range(periods):
+        for c in range(t.channels):
+            ct.advance(state[c], t.coil(c), t.period, 0)
+
+
+def check_segment(table: bytes, events, grid: int, end: int, lim_state, ref_state,
+                  reference: bool = True) -> list:  # fmt: skip
+    """One stretch of a boot's telemetry on one table and one PWM grid, from boundary `grid`
+    to boundary `end`: the trace breaks no limit (check_limits, from the coil state
+    `lim_state`) and, with `reference`, equals the guarded reference schedule edge for edge
+    with the same guard faults (from the guard's state `ref_state`, which differs from the
+    pins' after a stop inside a period: the guard charged the whole on-time). Both states
+    are carried on in place to `end`. Returns the edges; raises AssertionError otherwise."""
+    evs = [e for e in events if e.tick < end]
+    edges = [(e.tick, e.channel, e.a) for e in evs if e.kind == pr.EV_EDGE]
+    assert all(x[0] >= grid for x in edges), (
+        f"an edge before the grid {grid}: {edges[0]}"
+    )
+    cuts = cut_pairs(table, evs, grid)
+    before = copy.deepcopy(ref_state)
+    bad = ct.check_limits(table, edges, grid, end, state=lim_state, cuts=cuts)
+    if bad and reference and run_started(evs):
+        # which side is wrong: the board (it differs from the reference) or the model
+        p = ct.parse(table).period
+        advance_idle(table, before, (run_started(evs)[0].tick - grid) // p)
+        want = reference_of(table, evs, until=end - 1, state=before)
+        same = sorted(edges) == sorted(want.edges)
+        raise AssertionError(f"the board's trace breaks a limit: {bad[0]}; the trace "
+                             f"{'equals' if same else 'differs from'} the guarded reference")  # fmt: skip
+    assert bad == [], f"the board's trace breaks a limit: {bad[0]}"
+    if not reference:
+        return edges
+    p = ct.parse(table).period
     starts = run_started(evs)
     if not starts:
-        return set()
-    p = ct.parse(table).period
-    grid = starts[0].tick
-    out: set[tuple[int, int]] = set()
-    for x in sorted(cut_ticks(evs)):
-        if x < grid or (x - grid) % p:
-            continue  # inside a period: the on-ticks are in the trace
-        before = [
-            e
-            for e in evs
-            if e.tick < x or (e.tick == x and e.kind == pr.EV_RUN and e.a == 1)
-        ]
-        if not run_started(before):
-            continue
-        ref = reference_of(table, before, until=x)
-        level: dict[int, int] = {}
-        for t, c, v in ref.edges:
-            level[c] = v
-        out |= {(x, c) for c, v in level.items() if v}
-    return out
+        assert not edges, f"edges without a run: {edges[:3]}"
+        advance_idle(table, ref_state, (end - grid) // p)
+        return edges
+    advance_idle(table, ref_state, (starts[0].tick - grid) // p)
+    want = reference_of(table, evs, until=end - 1, state=ref_state)
+    assert_same_edges(edges, want.edges)
+    got = [(e.tick, e.a) for e in kind(evs, pr.EV_FAULT) if e.a < 96]
+    assert got == [(x, c) for x, c, _ in want.faults], (
+        f"guard faults {got} != {want.faults}"
+    )
+    return edges
+
+
+def clamp_budget(table: bytes, *states) -> None:
+    """A new table keeps the coils' state; the budget level is clamped to its burst
+    (firmware.c sma_fw_table_changed)."""
+    t = ct.parse(table)
+    for st in states:
+        for c in range(t.channels):
+            st[c].level = min(st[c].level, t.coil(c).burst * 1000)

@@ -1,15 +1,27 @@
 """Property tests against the board (issue 7 item 2), hypothesis-driven, seeded:
 
 - random valid tables under random command sequences (run, replace, stop, stop-and-run,
-  e-stop and clear, heartbeat gaps, resets) never give an edge trace that breaks a coil limit, and the trace
-  is the guarded reference schedule edge for edge;
+  e-stop and clear, heartbeat gaps, resets, uploads of another valid table or of one with
+  tight limits) never give an edge trace that breaks a coil limit, and the trace is the
+  guarded reference schedule edge for edge, stretch by stretch between table changes; an
+  upload is refused while running, and a table the tools' validator refuses is refused by
+  the board with the same code and location before anything of it runs;
 - a random table is accepted by the board exactly when the tools' validator accepts it,
   refused with the same code and location otherwise, and a refused table never runs.
 
-Examples per test: board data `property_examples` (a fresh board per example).
+Examples per test: board data `property_examples` (a fresh board per example), or
+SMADRIVE_PROPERTY_EXAMPLES=N for a longer run. The counts tried go to
+out/reliability/properties.json (bench/reliability.py prints them).
 """
 
 from __future__ import annotations
+
+import json
+import os
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import check_trace as ct
 import pytest
@@ -22,6 +34,7 @@ from smadrive.errors import BoardFaultError
 from smadrive.limits import run_check_table
 
 P = 100
+ROOT = Path(__file__).resolve().parent.parent
 SETTINGS = {
     "deadline": None,
     "database": None,
@@ -88,6 +101,7 @@ ops = st.lists(
         st.just(("estop", 0)),
         st.just(("gap", 0)),
         st.just(("reset", 0)),
+        st.tuples(st.just("upload"), st.integers(0, 1)),
     ),
     min_size=1,
     max_size=6,
@@ -97,14 +111,56 @@ scripts = st.tuples(st.tuples(st.just("run"), st.integers(0, 1)), ops).map(
     lambda x: [x[0], *x[1]]
 )
 
+# Examples per property test: the board data's, or SMADRIVE_PROPERTY_EXAMPLES for a longer
+# run (e.g. 500: about ten minutes on posix).
+LONG = int(os.environ.get("SMADRIVE_PROPERTY_EXAMPLES", "0"))
+RECORD = ROOT / "out" / "reliability" / "properties.json"
 
-def play(target, table: bytes, script) -> list[list]:
-    """Run `script` on the board; returns the telemetry of each boot (a reset starts one)."""
-    boots = [[]]
+
+def examples(target, factor: int = 1) -> int:
+    return LONG or factor * target.data.property_examples
+
+
+def record(name: str, target, stats: dict) -> None:
+    """Add this run's counts to out/reliability/properties.json (bench/reliability.py)."""
+    RECORD.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        d = json.loads(RECORD.read_text())
+    except (OSError, ValueError):
+        d = {}
+    d[f"{name}[{target.data.name}-{target.channels}]"] = {
+        **stats,
+        "board": target.data.name,
+        "channels": target.channels,
+        "max_examples": examples(target, 4 if "accepted" in name else 1),
+        "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    RECORD.write_text(json.dumps(d, indent=1, sort_keys=True) + "\n")
+
+
+@dataclass
+class Boot:
+    """What one boot of the board did: the table active at its start, its telemetry, and
+    every UPLOAD_END it handled as (STATUS tick before, STATUS tick after, table active
+    after): the board restarts its PWM grid there, accepted or refused."""
+
+    table: bytes
+    events: list = field(default_factory=list)
+    changes: list = field(default_factory=list)
+
+
+def play(
+    target, table: bytes, script, others: tuple[bytes, bytes], stats: Counter
+) -> list:
+    """Run `script` on the board; returns the Boots (a reset starts one). `others`: the
+    tables an upload op sends (a valid one, one with tight limits that may break one)."""
+    boots = [Boot(table)]
     link = target.link()
     link.upload(table)
     link.telemetry(pr.EDGES | pr.EVENTS)
+    active = table
     for op, arg in script:
+        stats[op] += 1
         if op == "run":
             try:
                 link.run(arg)
@@ -127,68 +183,133 @@ def play(target, table: bytes, script) -> list[list]:
             link.poll(0.005)
             link.clear_fault()
         elif op == "gap":  # a dead-man of 20 ms, then silence until it bites
+            faults = len(su.kind(link.events, pr.EV_FAULT))
             link.heartbeat(20)
             if link.status()["state"] == "running":
-                link.collect(lambda evs: su.kind(evs, pr.EV_FAULT), timeout=5)
+                link.collect(
+                    lambda evs, f=faults: len(su.kind(evs, pr.EV_FAULT)) > f, timeout=5
+                )
             link.heartbeat(0)
             link.clear_fault()
         elif op == "reset" and target.data.can_kill:
             link.stop()
             link.poll(0.01)
-            boots[-1] = list(link.events)
+            boots[-1].events = list(link.events)
             target.kill()
             target.boot()
-            boots.append([])
+            boots.append(Boot(active))
             link = target.link()
             link.telemetry(pr.EDGES | pr.EVENTS)
+        elif op == "upload":
+            active = upload_op(link, others[arg], active, boots[-1], stats)
+            link.run(
+                arg
+            )  # what runs now is the active table; its boundary pins the grid
+            link.poll(0.005)
     link.stop()
     link.poll(0.03)
-    boots[-1] = list(link.events)
+    boots[-1].events = list(link.events)
     return boots
 
 
-def check_boot(table: bytes, evs: list) -> None:
+def upload_op(link, cand: bytes, active: bytes, boot: Boot, stats: Counter) -> bytes:
+    """Upload `cand` mid-script: refused while running (BUSY); then, stopped, accepted
+    exactly when the tools' validator accepts it, refused with its code and location
+    otherwise, before anything of it runs. Returns the table active afterwards."""
+    if link.status()["state"] == "running":
+        with pytest.raises(pr.ProtocolError) as busy:
+            link.upload(cand)
+        assert busy.value.status == 70, f"upload while running: {busy.value.name}"
+        link.stop()
+    verdict = python_verdict(cand)
+    t0 = link.status()["tick"]
+    try:
+        link.upload(cand)
+    except pr.ProtocolError as e:
+        assert verdict is not None, f"the board refused a valid table: {e}"
+        assert e.status == int(verdict.code) and e.detail == verdict.location
+        stats["uploads refused"] += 1
+    else:
+        assert verdict is None, (
+            f"the board accepted a table the tools refuse: {verdict}"
+        )
+        active = cand
+        stats["uploads accepted"] += 1
+    t1 = link.status()["tick"]
+    assert link.identify()["crc"] == su.crc_of(active)
+    boot.changes.append((t0, t1, active))
+    return active
+
+
+def check_boot(boot: Boot) -> int:
+    """Every stretch of the boot between table changes: no limit broken, the guarded
+    reference edge for edge, the coil state carried over (budget clamped to the new
+    table). Returns the number of edges checked."""
+    evs = boot.events
     assert not su.kind(evs, pr.EV_LOST) and su.dense(evs), (
         "telemetry lost: no exact check"
     )
+    table = boot.table
+    lim, ref = ct.rest(ct.parse(table)), ct.rest(ct.parse(table))
     starts = su.run_started(evs)
-    if not starts:
-        assert not su.edges(evs)
-        return
-    edges = su.edges(evs)
-    end = max(e.tick for e in evs) + 1
-    cuts = su.cut_channels(table, evs)
-    bad = ct.check_limits(table, edges, starts[0].tick, end, cuts=cuts)
-    assert bad == [], f"the board's trace breaks a limit: {bad[0]}"
-    want = su.reference_of(table, evs)
-    su.assert_same_edges(edges, want.edges)
-    got_faults = [(e.tick, e.a) for e in su.kind(evs, pr.EV_FAULT) if e.a < 96]
-    assert got_faults == [(t, c) for t, c, _ in want.faults]
+    cuts = []  # (last tick on the old grid, table active after)
+    for t0, t1, after in boot.changes:
+        # The board restarted its grid at a tick in [t0, t1] (posix: mostly t0 == t1): the
+        # run the script starts right after is on the new grid and pins it.
+        run = next(e.tick for e in starts if e.tick > t1)
+        cands = [g for g in range(t0 + 1, t1 + 2) if (run - g) % P == 0]
+        assert len(cands) == 1, (
+            f"table change in [{t0}, {t1}]: grid not pinned by {run}"
+        )
+        cuts.append((cands[0] - 1, after))
+    last = max((e.tick for e in evs), default=0)
+    lo, grid, checked = -1, None, 0
+    for hi, after in [*cuts, (max(last, cuts[-1][0] if cuts else 0), None)]:
+        seg = [e for e in evs if lo < e.tick <= hi]
+        if grid is None:  # the first stretch: the coils are at rest until its first run
+            first = su.run_started(seg)
+            grid = first[0].tick if first else None
+        if grid is not None:
+            end = grid + max(0, (hi - grid) // P + 1) * P
+            checked += len(su.check_segment(table, seg, grid, end, lim, ref))
+        else:
+            assert not su.edges(seg), "edges before any run"
+        if after is not None:
+            su.clamp_budget(after, lim, ref)
+            table, grid = after, hi + 1
+        lo = hi
+    return checked
 
 
 def test_random_tables_and_commands_never_break_a_limit(target):
     if target.kind == "serial" or not target.virtual_time:
         pytest.skip("needs a fresh emulated board per example, in virtual time")
     n = target.channels
-    stats = {"examples": 0, "edges": 0, "holds": 0, "resets": 0}
+    stats: Counter = Counter()
 
     @seed(20261215)
-    @settings(max_examples=target.data.property_examples, **SETTINGS)
-    @given(table=tables(n), script=scripts)
-    def prop(table, script):
+    @settings(max_examples=examples(target), **SETTINGS)
+    @given(
+        table=tables(n), script=scripts, valid=tables(n), tight=tables(n, tight=True)
+    )
+    def prop(table, script, valid, tight):
         assume(python_verdict(table) is None)
+        if python_verdict(valid) is not None:
+            valid = table  # the upload op then sends the same table again
         target.fresh()
-        boots = play(target, table, script)
-        for evs in boots:
-            check_boot(table, evs)
-            stats["edges"] += len(su.edges(evs))
-            stats["holds"] += len(su.kind(evs, pr.EV_HOLD))
-        stats["examples"] += 1
+        boots = play(target, table, script, (valid, tight), stats)
+        for b in boots:
+            stats["edges checked"] += check_boot(b)
+            stats["holds"] += len(su.kind(b.events, pr.EV_HOLD))
+        stats["tables"] += 1
+        stats["command sequences"] += 1
+        stats["commands"] += len(script)
         stats["resets"] += len(boots) - 1
 
     prop()
-    print(f"random tables x command sequences: {stats}")
-    assert stats["examples"] >= 1
+    print(f"random tables x command sequences: {dict(stats)}")
+    record("random_tables_and_commands", target, dict(stats))
+    assert stats["command sequences"] >= 1
 
 
 def test_a_random_table_is_accepted_exactly_when_it_is_within_every_limit(target):
@@ -200,7 +321,7 @@ def test_a_random_table_is_accepted_exactly_when_it_is_within_every_limit(target
     state = {"active": su.crc_of(old)}
 
     @seed(20261216)
-    @settings(max_examples=4 * target.data.property_examples, **SETTINGS)
+    @settings(max_examples=examples(target, 4), **SETTINGS)
     @given(table=tables(n, tight=True))
     def prop(table):
         verdict = python_verdict(table)
@@ -225,4 +346,9 @@ def test_a_random_table_is_accepted_exactly_when_it_is_within_every_limit(target
 
     prop()
     print(f"random tables against the board's validator: {counts}")
+    record(
+        "accepted_exactly_when_valid",
+        target,
+        {"tables": sum(counts.values()), **counts},
+    )
     assert counts["refused"] > 0 and counts["accepted"] > 0

@@ -39,6 +39,7 @@ def test_a_short_soak_keeps_every_limit_every_table_and_every_telemetry_number(
     s = soak.Soak("posix", 0.05, seed, tmp_path, exe, quiet=True)
     s.epochs = 2  # one on the 9-channel board, one on the 22-channel board
     s.light_per_epoch = 2  # each corrupt-upload kind once over the two epochs
+    s.noise_per_epoch = 2
     s.noise_rate = (
         0.003  # the 1 % line is bench/soak.py's and test_noisy_link's; CI time
     )
