@@ -4,7 +4,7 @@ sensitivity to every estimated parameter, and the work-precision of the stretch 
 (options.stretch = spring | constraint) per integrator and step. Prints markdown (copied into
 docs/validation-steel.md).
 
-    .venv/bin/python bench/twin_steel.py [--quick] [--only params|paper|sens|ei|wp] [--slow]
+    .venv/bin/python bench/twin_steel.py [--quick] [--only params|paper|sens|ei|ens|wp] [--slow]
 
 --slow adds the explicit integrators with the stiff steel spring (dt about 2 us: minutes).
 """
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import resource
 import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -165,10 +166,13 @@ def jump_metrics(traj: Path, p: Steel, settle: float, release: float) -> dict:
     }
 
 
-def simulate(name: str, p: Steel, *extra: str, tag: str = "") -> tuple[dict, dict]:
+def simulate(
+    name: str, p: Steel, *extra: str, tag: str = "", settle: float = 1.0
+) -> tuple[dict, dict]:
     scene, _, release, _ = SCENE_INFO[name]
     TMP.mkdir(parents=True, exist_ok=True)
     traj = TMP / f"{name}-{abs(hash((p, extra, tag)))}.npy"
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = run(
         scene,
         *p.overrides(),
@@ -177,8 +181,10 @@ def simulate(name: str, p: Steel, *extra: str, tag: str = "") -> tuple[dict, dic
         "--traj",
         str(traj),
     )
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    r["cpu_s"] = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     try:
-        return r, (jump_metrics(traj, p, 1.0, release) if r["valid"] else {})
+        return r, (jump_metrics(traj, p, settle, release) if r["valid"] else {})
     finally:
         traj.unlink(missing_ok=True)
 
@@ -238,7 +244,7 @@ def fmt_metrics(j: dict) -> str:
 
 HEAD = (
     "| case | after I's release: clearance mm | apex mm | flight mm | whole run: clearance mm "
-    "| apex mm (pattern time) | COM travel mm | wall s |\n|---|---|---|---|---|---|---|---|"
+    "| apex mm (pattern time) | COM travel mm | CPU s |\n|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -306,7 +312,7 @@ def sensitivity(quick: bool) -> None:
         print(HEAD)
         for label, q, extra in cases:
             r, j = simulate(name, q, *extra)
-            print(f"| {label} | " + fmt_metrics(j) + f" | {r['wall_s']:.2f} |")
+            print(f"| {label} | " + fmt_metrics(j) + f" | {r['cpu_s']:.2f} |")
 
 
 def stiffness_sweep(quick: bool) -> None:
@@ -345,106 +351,146 @@ def stiffness_sweep(quick: bool) -> None:
             print(
                 f"| {f:g} ({q.k_bend:.4f}) | "
                 + fmt_metrics(j)
-                + f" | {r['wall_s']:.2f} |"
+                + f" | {r['cpu_s']:.2f} |"
+            )
+
+
+def ensembles(quick: bool) -> None:
+    """Perturbed starts (ring angle +-0.5 deg, settle 1.00-1.02 s) near the stiffness cliff."""
+    n = 4 if quick else 6
+    for name, (_, hw, _, pat) in SCENE_INFO.items():
+        print(
+            f"\n### {pat}: {n} perturbed starts per stiffness (ring angle +-0.5 deg, settle "
+            "1.00-1.02 s), implicit Euler 1 ms, spring\n"
+        )
+        print(
+            "| E I factor | jumps after I's release (clearance > 20 mm) | clearance after release mm "
+            "(min / median / max) | whole-run clearance mm (min / median / max) | when (pattern s) |"
+        )
+        print("|---|---|---|---|---|")
+        for f in (0.9, 0.95, 1.0, 1.05):
+            q = replace(NOMINAL, E=NOMINAL.E * f)
+            rel, run_, when = [], [], []
+            for k in range(n):
+                u = 2.0 * k / (n - 1) - 1.0
+                w = 2.0 * ((k * 7) % n) / (n - 1) - 1.0
+                settle = 1.0 + 0.5 * (w + 1.0) * 0.02
+                _, j = simulate(
+                    name,
+                    q,
+                    *sets(
+                        f'init.angle = "{0.5 * u:.6g} deg"',
+                        f'drive.settle = "{settle:.6g} s"',
+                    ),
+                    settle=settle,
+                )
+                if j:
+                    rel.append(j["rel_clear"])
+                    run_.append(j["run_clear"])
+                    when.append(j["apex_t"])
+            njump = sum(c > 20.0 for c in rel)
+
+            def mmm(v: list[float]) -> str:
+                return (
+                    f"{min(v):.0f} / {float(np.median(v)):.0f} / {max(v):.0f}"
+                    if v
+                    else "-"
+                )
+
+            print(
+                f"| {f:g} | {njump} of {len(rel)} | {mmm(rel)} | {mmm(run_)} | "
+                f"{min(when):.1f}-{max(when):.1f} |"
             )
 
 
 def work_precision(quick: bool, slow: bool) -> None:
-    """Error of the jump metrics against a converged reference, per integrator, stretch, dt."""
+    """Error of the jump metrics against a converged reference, per integrator, stretch, dt.
+    Cost is the twin's CPU time (the machine is shared: wall times swing with its load)."""
     cases: list[tuple[str, str, str]] = []
     for st in ("spring", "constraint"):
         for dt in ("0.25 ms", "0.5 ms", "1 ms", "2 ms", "5 ms"):
             cases.append(("implicit_euler", st, dt))
-    for dt in ("10 us", "20 us", "40 us"):
-        cases.append(("symplectic_euler", "constraint", dt))
     for dt in ("20 us", "40 us"):
-        cases.append(("rk4", "constraint", dt))
-    cases.append(
-        ("symplectic_euler", "spring", "20 us")
-    )  # above its limit: must be refused
+        cases.append(("symplectic_euler", "constraint", dt))
+    cases.append(("rk4", "constraint", "40 us"))
+    cases.append(("symplectic_euler", "spring", "20 us"))  # beyond its stability limit
     if slow:
         cases.append(("symplectic_euler", "spring", "2 us"))
     if quick:
         cases = [c for c in cases if c[2] in ("1 ms", "20 us")]
     scenes = [
         (
-            "steel-fig8, nominal: the hop when A, D, E, F let go (whole run)",
+            "steel-fig8, nominal: the hop as A, D, E, F let go (whole run)",
             "fig8",
             NOMINAL,
             "run",
         ),
         (
-            "steel-fig8 with E 193 GPa: the jump after I's release",
+            "steel-fig8, E 193 GPa: the jump after I's release",
             "fig8",
             replace(NOMINAL, E=193e9),
             "rel",
         ),
-        (
-            "steel-fig19, nominal: the hop when A, D, E, F let go (whole run)",
-            "fig19",
-            NOMINAL,
-            "run",
-        ),
     ]
     if quick:
-        scenes = scenes[1:2]
+        scenes = scenes[1:]
     for title, name, p, win in scenes:
         ka, kc = f"{win}_apex", f"{win}_clear"
         ref_r, ref = simulate(
             name, p, "--dt", "0.1 ms", *sets('options.newton_tol = "1e-9 m"'), tag="ref"
         )
-        _, x = simulate(
+        stretch = sets('options.stretch = "constraint"')
+        x_r, x = simulate(
             name,
             p,
             "--integrator",
             "symplectic_euler",
             "--dt",
             "10 us",
-            *sets('options.stretch = "constraint"'),
+            *stretch,
             tag="x",
         )
         print(
-            f"\n### Work-precision, {title}\n\nReference: implicit Euler, spring, 0.1 ms: apex "
-            f"{ref[ka]:.3f} mm, clearance {ref[kc]:.3f} mm ({ref_r['wall_s']:.1f} s wall). "
-            f"Cross-check, symplectic Euler + constraint 10 us: apex {x.get(ka, float('nan')):.3f} "
-            f"mm, clearance {x.get(kc, float('nan')):.3f} mm.\n"
+            f"\n### Work-precision, {title}\n\nReference: implicit Euler, spring, 0.1 ms, Newton "
+            f"tolerance 1 nm: apex {ref[ka]:.3f} mm, clearance {ref[kc]:.3f} mm "
+            f"({ref_r['cpu_s']:.1f} s CPU). The last row (symplectic Euler + constraint, 10 us) "
+            "is the independent cross-check.\n"
         )
         print(
             "| integrator | stretch | dt | apex mm | apex error % | clearance mm | clearance error % "
-            "| wall s (x real time) | steps | Newton iters | notes |"
+            "| CPU s | wall s | steps | Newton iters | notes |"
         )
-        print("|---|---|---|---|---|---|---|---|---|---|---|")
-        for integ, st, dt in cases:
-            r, j = simulate(
-                name,
-                p,
-                "--integrator",
-                integ,
-                "--dt",
-                dt,
-                *sets(f'options.stretch = "{st}"'),
-            )
-            wall = r["wall_s"]
-            note = "; ".join(w[:70] for w in r["warnings"] if "Newton" not in w)
-            if not j:
-                print(
-                    f"| {integ} | {st} | {dt} | - | - | - | - | {wall:.2f} | {r['steps']} | "
-                    f"{r['newton_iters']} | {note} |"
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for integ, st, dt in [*cases, ("symplectic_euler", "constraint", "10 us")]:
+            if dt == "10 us":
+                r, j = x_r, x
+            else:
+                r, j = simulate(
+                    name,
+                    p,
+                    "--integrator",
+                    integ,
+                    "--dt",
+                    dt,
+                    *sets(f'options.stretch = "{st}"'),
                 )
+            note = "; ".join(w[:70] for w in r["warnings"] if "Newton" not in w)
+            cost = f"{r['cpu_s']:.2f} | {r['wall_s']:.2f} | {r['steps']} | {r['newton_iters']}"
+            if not j:
+                print(f"| {integ} | {st} | {dt} | - | - | - | - | {cost} | {note} |")
                 continue
             ea = 100 * (j[ka] - ref[ka]) / ref[ka]
             ec = 100 * (j[kc] - ref[kc]) / ref[kc]
-            rt = r["sim_s"] / wall if wall > 0 else float("inf")
             print(
                 f"| {integ} | {st} | {dt} | {j[ka]:.3f} | {ea:+.2f} | {j[kc]:.3f} | {ec:+.2f} "
-                f"| {wall:.2f} ({rt:.0f}x) | {r['steps']} | {r['newton_iters']} | {note} |"
+                f"| {cost} | {note} |"
             )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer cases")
-    ap.add_argument("--only", choices=("params", "paper", "sens", "ei", "wp"))
+    ap.add_argument("--only", choices=("params", "paper", "sens", "ei", "ens", "wp"))
     ap.add_argument(
         "--slow", action="store_true", help="explicit + stiff spring at 2 us too"
     )
@@ -458,6 +504,8 @@ def main() -> None:
         sensitivity(a.quick)
     if a.only in (None, "ei"):
         stiffness_sweep(a.quick)
+    if a.only in (None, "ens"):
+        ensembles(a.quick)
     if a.only in (None, "wp"):
         work_precision(a.quick, a.slow)
 

@@ -219,6 +219,9 @@ void Simulator::ImplicitConstraintCorrection(const State& s, double h) {
     ws_.cG[e] = len - sp.rest;
     ws_.cN.segment<2>(2 * e) = d / len;
   }
+  // Small errors are left to the mass-metric projection that follows (cheap): the correction
+  // matters where it is large enough for the stiff elements (contacts) to notice.
+  if (ws_.cG.lpNorm<Eigen::Infinity>() < m.scene.options.constraint_correction) return;
   // Y = A^-1 G^T with the last factor of the step's matrix (G: -n_e at i, +n_e at j).
   for (int e = 0; e < ne; ++e) {
     const Spring& sp = m.springs[e];

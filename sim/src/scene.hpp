@@ -106,6 +106,9 @@ struct OptionsDef {
   StretchMode stretch = StretchMode::kSpring;  // spring (default, the paper's) or constraint
   double constraint_tol = 1e-9;                // m, largest edge length error the projection leaves
   int constraint_max_iter = 50;  // Newton iterations of the position projection per step
+  // m: implicit Euler with the constraint: edge errors below this after Newton skip the
+  // step-metric correction (the mass-weighted projection alone fixes them); 0: always correct
+  double constraint_correction = 1e-7;
 };
 
 // Initial placement and perturbations (for ensembles).

@@ -343,6 +343,7 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
     r.Fail("options.stretch", "expected \"spring\" or \"constraint\", got \"" + s + "\"");
   r.Quantity("options.constraint_tol", "length", &op.constraint_tol, 1e-15, 1e-3);
   r.Integer("options.constraint_max_iter", &op.constraint_max_iter, 1, 100);
+  r.Quantity("options.constraint_correction", "length", &op.constraint_correction, 0.0, 1e-2);
 
   r.Quantity("init.x", "length", &sc.init.x, -10.0, 10.0);
   r.Quantity("init.angle", "angle", &sc.init.angle, -7.0, 7.0);
