@@ -37,6 +37,12 @@ def pytest_addoption(parser):
         "--channels", default="9", help="emulated boards: 9 or 22 channels"
     )
     parser.addoption(
+        "--twin-scene",
+        default="auto",
+        help="twin: the scene it serves (auto: the sphere's for 22 channels when the twin "
+        "serves sphere scenes, else the twin's default ring)",
+    )
+    parser.addoption(
         "--board-data",
         default=None,
         help="board data file (default hil/boards/<board>.toml, bench.toml for a URL)",
@@ -119,6 +125,7 @@ def target(request, bdata, tmp_path):
         tmp_path,
         channels,
         posix_exe=Path(request.config.getoption("--sma-posix")),
+        scene=twin_scene(request.config, bdata, channels),
     )
     t.boot()
     if bdata.kind == "serial":
@@ -130,6 +137,25 @@ def target(request, bdata, tmp_path):
             lk.clear_fault()
     yield t
     t.close()
+
+
+_TWIN_SCENE: dict = {}
+
+
+def twin_scene(config, data: targets.BoardData, channels: int) -> str | None:
+    """The scene the twin serves: --twin-scene, or for `auto` the sphere's scene on a
+    22-channel board if this twin build serves sphere scenes (probed once), else None (the
+    twin's default, the ring: its channels 9..21 then drive nothing)."""
+    if data.kind != "twin":
+        return None
+    opt = config.getoption("--twin-scene")
+    if opt != "auto":
+        return str(Path(opt).resolve())
+    if channels != 22:
+        return None
+    if "sphere" not in _TWIN_SCENE:
+        _TWIN_SCENE["sphere"] = targets.twin_serves_scene(targets.SPHERE_SCENE)
+    return str(targets.SPHERE_SCENE) if _TWIN_SCENE["sphere"] else None
 
 
 # ---- for hil/qemu_board.py and test_qemu_smoke.py (the ports engineer's QEMU smoke tests) ----
@@ -156,4 +182,8 @@ def vectors_dir() -> Path:
 
 
 def pytest_report_header(config):
-    return f"smadrive hil: board={config.getoption('--board')} cwd={os.getcwd()}"
+    return (
+        f"smadrive hil: board={config.getoption('--board')} "
+        f"channels={config.getoption('--channels')} "
+        f"twin-scene={config.getoption('--twin-scene')} cwd={os.getcwd()}"
+    )

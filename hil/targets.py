@@ -24,6 +24,38 @@ from smadrive import protocol as pr
 HERE = Path(__file__).resolve().parent
 BOARDS_DIR = HERE / "boards"
 EMULATED = ("posix", "qemu", "twin")
+# The sphere's scene for a 22-channel twin (hil --twin-scene auto).
+SPHERE_SCENE = HERE.parent / "sim" / "scenes" / "sphere-crawl.toml"
+
+
+def twin_serves_scene(scene: Path, exe: Path = sb.TWIN_EXE) -> bool:
+    """Whether this twin build serves `scene` as a 22-channel board: `smatwin serve` started
+    on it must print READY (a build without sphere serving refuses the scene at start)."""
+    import tempfile
+
+    if not scene.exists() or not exe.exists():
+        return False
+    with tempfile.TemporaryDirectory(prefix="smadrive-hil-probe-") as tmp:
+        cmd = [str(exe), "serve", "--pty", f"{tmp}/p"]
+        cmd += ["--channels", "22", "--scene", str(scene)]
+        try:
+            p = subprocess.Popen(
+                cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL, text=True,
+            )  # fmt: skip
+        except OSError:
+            return False
+        try:
+            ok = p.stdout.readline().strip() == "READY"
+        finally:
+            p.terminate()
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+            p.stdout.close()
+        return ok
 
 
 @dataclass
@@ -85,6 +117,7 @@ class Target:
     link_: pr.Link | None = None
     boots: int = 0
     traces: list[Path] = field(default_factory=list)
+    scene: str | None = None  # twin: the scene it serves (None: the twin's default)
 
     @property
     def flash(self) -> Path:
@@ -117,8 +150,9 @@ class Target:
             self.proc = self.opened.proc
         elif self.kind == "twin":
             # its flash in a file mapped shared: a killed twin keeps what it wrote
+            scene = f"&scene={self.scene}" if self.scene else ""
             self.opened = sb.open_board(
-                f"twin://?channels={self.channels}&flash={self.flash}"
+                f"twin://?channels={self.channels}&flash={self.flash}{scene}"
             )
             self.port = self.opened.port
             self.proc = self.opened.proc

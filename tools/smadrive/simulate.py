@@ -213,14 +213,17 @@ def simulate(
     plot_dir: str | Path | None = None,
     plot_prefix: str | None = None,
     ensemble: int | None = None,
+    sets: list[str] | None = None,
 ) -> dict:
     """Compile `pattern` of `path`, run the twin, return its result (plots if plot_dir).
 
     `ensemble=N` runs N perturbed starts (`smatwin ensemble`; for chaotic gaits such as BF at
     0.2 s a single run is not a result): distance_mm and jump_height_mm are then the means,
-    their spread is in distance_stats / jump_height_stats, and there are no plots."""
+    their spread is in distance_stats / jump_height_stats, and there are no plots.
+    `sets`: scene overrides for the twin, `["terrain.slope = \"10 deg\""]` (`smatwin --set`)."""
+    extra = [a for kv in sets or [] for a in ("--set", kv)]
     if ensemble is not None:
-        return _simulate_ensemble(path, pattern, step, duration, scene, ensemble)
+        return _simulate_ensemble(path, pattern, step, duration, scene, ensemble, extra)
     t0 = time.monotonic()
     data = table_for(path, pattern, step)
     name, _ = pattern_variant(pattern)
@@ -236,7 +239,7 @@ def simulate(
         tmp = tempfile.TemporaryDirectory(prefix="smadrive-traj-")
         traj = Path(tmp.name) / "traj.npy"
     try:
-        res = run_twin(data, name, duration, scene, traj)
+        res = run_twin(data, name, duration, scene, traj, extra=extra)
         res["pattern"] = pattern
         res["step_s"] = step
         res["duration_s"] = duration
@@ -258,11 +261,11 @@ def simulate(
     return res
 
 
-def _simulate_ensemble(path, pattern, step, duration, scene, n: int) -> dict:
+def _simulate_ensemble(path, pattern, step, duration, scene, n: int, extra=None) -> dict:
     t0 = time.monotonic()
     data = table_for(path, pattern, step)
     scene = scene or default_scene(data)
-    r = run_twin(data, pattern_variant(pattern)[0], duration, scene, ensemble=n)
+    r = run_twin(data, pattern_variant(pattern)[0], duration, scene, ensemble=n, extra=extra)
     d, j = r.get("distance_mm") or {}, r.get("jump_height_mm") or {}
     warnings = [f"{r.get('invalid', 0)} of {n} runs not valid"] if r.get("invalid") else []
     return {

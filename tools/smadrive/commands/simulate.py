@@ -29,8 +29,15 @@ from smadrive.errors import SimulationError
     metavar="N",
     help="N runs from perturbed starts; report the mean and spread (chaotic gaits)",
 )
+@click.option(
+    "--set",
+    "sets",
+    multiple=True,
+    metavar="'KEY = VALUE'",
+    help="override a scene key, e.g. --set 'terrain.slope = \"10 deg\"' (repeatable)",
+)
 @handles_errors
-def command(file, pattern, step, duration, scene, as_json, plot, out_dir, ensemble) -> None:
+def command(file, pattern, step, duration, scene, as_json, plot, out_dir, ensemble, sets) -> None:
     """Predict what PATTERN of FILE (.toml or .bin) makes the robot do, with the twin.
 
     Prints the distance crawled and the jump height (--json: the twin's whole result with at
@@ -52,6 +59,7 @@ def command(file, pattern, step, duration, scene, as_json, plot, out_dir, ensemb
         scene=scene,
         plot_dir=out_dir if plot else None,
         ensemble=ensemble,
+        sets=list(sets),
     )
     if as_json:
         click.echo(json.dumps(res))
