@@ -9,8 +9,9 @@ The line is hil/noisy_link.py (each byte, with probability `rate`, dropped, dupl
 one bit flipped, seeded, both ways) between the host and the posix port. Per rate: valid
 uploads (their END reply must carry their CRC) and corrupt ones (a byte of the body flipped
 after the CRC was computed: E_CRC; a wrong CRC announced: UPLOAD_CRC), then, on the clean
-line, IDENTIFY must show the last table that completed. A host that gives up (link lost
-after 8 retransmissions) is counted, not hidden; the board must still hold its old table.
+line, IDENTIFY must show the last table that completed (or one whose upload the host gave up
+after the board had executed its END: the reply was lost, the table is verified). A host
+that gives up (link lost after 8 retransmissions) is counted, not hidden.
 """
 
 from __future__ import annotations
@@ -65,7 +66,9 @@ def one_rate(
     t.fresh()
     tables = [su.walk_table(9, salt=s) for s in range(1, uploads + 2)]
     t.link().upload(tables[0])
-    active = tables[0]
+    # the tables the board may hold now: the last completed one, and any whose upload the
+    # host gave up after its END was executed (the reply lost: verified and active)
+    allowed = {su.crc_of(tables[0])}
     rng = random.Random(seed)
     proxy = NoisyLink(t.port, rate=rate, seed=seed).start()
     port = serial.serial_for_url(proxy.url, timeout=0.02)
@@ -83,13 +86,14 @@ def one_rate(
                 got = link.upload(table)
             except pr.LinkTimeout:
                 r["gave_up"] += 1
+                allowed.add(su.crc_of(table))
                 if not reconnect(link, r):
                     break
                 continue
             if got["crc"] != su.crc_of(table):
                 raise AssertionError(f"rate {rate}: upload took 0x{got['crc']:08X}")
             r["uploads_completed"] += 1
-            active = table
+            allowed = {su.crc_of(table)}
         for k in range(corrupt):
             r["corrupt_tried"] += 1
             base = tables[k % len(tables)]
@@ -122,10 +126,13 @@ def one_rate(
     r["retransmits"] = link.retransmits
     r["seconds"] = round(seconds, 1)
     info = t.link().identify()  # the clean line
-    r["board_holds_last_completed"] = info["crc"] == su.crc_of(active)
+    r["board_holds_a_verified_table"] = info["crc"] in allowed and bool(
+        info["slots"][info["active_slot"]]["valid"]
+    )
     t.close()
-    if not r["board_holds_last_completed"]:
-        raise AssertionError(f"rate {rate}: the board holds 0x{info['crc']:08X}")
+    if not r["board_holds_a_verified_table"]:
+        raise AssertionError(f"rate {rate}: the board holds 0x{info['crc']:08X}, none of "
+                             f"{sorted(hex(c) for c in allowed)}")  # fmt: skip
     return r
 
 
