@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import subprocess
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -22,11 +24,15 @@ from smadrive.table import validate
 
 
 def _twin_runs_sphere() -> bool:
-    """This twin build reads sphere scenes (`smatwin check SCENE` accepts one)."""
+    """This twin build runs sphere scenes (a 10 ms run of the sphere's table succeeds)."""
     if not (boards.TWIN_EXE.exists() and SPHERE_SCENE.exists()):
         return False
-    r = subprocess.run([str(boards.TWIN_EXE), "check", str(SPHERE_SCENE)], capture_output=True)
-    return r.returncode == 0
+    with tempfile.TemporaryDirectory() as tmp:
+        table = Path(tmp) / "sphere.bin"
+        table.write_bytes(table_for(SPHERE, "channel_test"))
+        cmd = [str(boards.TWIN_EXE), "run", str(SPHERE_SCENE), "--table", str(table)]
+        cmd += ["--pattern", "channel_test", "--duration", "0.01 s", "--json"]
+        return subprocess.run(cmd, capture_output=True, timeout=60).returncode == 0
 
 
 needs_sphere_twin = pytest.mark.skipif(
