@@ -25,6 +25,8 @@ COMMANDS = {
     "fuzz.json": "bench/fuzz.sh 600",
     "soak-posix.json": "nice -n 10 .venv/bin/python bench/soak.py --board posix --hours 24",
     "soak-qemu.json": "nice -n 10 .venv/bin/python bench/soak.py --board qemu --hours 0.5",
+    "soak-qemu-22.json": "nice -n 10 .venv/bin/python bench/soak.py --board qemu --channels 22 "
+    "--skip-table sphere --hours 0.05 --out out/reliability/soak-qemu-22.json",
     "properties.json": ".venv/bin/pytest hil/test_properties.py --board posix -s "
     "(longer: SMADRIVE_PROPERTY_EXAMPLES=500)",
     "power_cut.json": ".venv/bin/python bench/power_cut.py [--board qemu]",
@@ -82,6 +84,8 @@ def soak_lines(d: dict) -> list[str]:
         out.append(f"  leak: {len(lives)} process lives, longest {longest['ticks'] / 36e6:.2f} h:"
                    f" RSS {longest['rss_first_kb']} -> {longest['rss_max_kb']} kB max, fds "
                    f"{longest['fds_first']} -> {longest['fds_max']}")  # fmt: skip
+    if d.get("channels"):
+        out.append(f"  boards: {d['channels']} channels")
     if d.get("skipped_tables"):
         out.append(f"  left out: {', '.join(d['skipped_tables'])}")
     return out
@@ -131,6 +135,7 @@ SECTIONS = [
     ("Fuzzing", "fuzz.json", fuzz_lines),
     ("Soak, posix (virtual time)", "soak-posix.json", soak_lines),
     ("Soak, QEMU (mps2-an386, -icount)", "soak-qemu.json", soak_lines),
+    ("Soak, QEMU, 22 channels", "soak-qemu-22.json", soak_lines),
     ("Property tests", "properties.json", properties_lines),
     ("Power cuts", "power_cut.json", power_cut_lines),
     ("Noisy line", "noisy_link.json", noisy_lines),

@@ -548,10 +548,11 @@ class Board:
         st1 = self.drain()
         if self.soak.kind != "posix":
             # Guest time runs on while the board validates and while the host turns round:
-            # the change is the END reply's tick, which is at most a round trip (STATUS to
-            # STATUS, measured now) before the STATUS that followed it.
-            rtt = self.status()["tick"] - st1["tick"]
-            st0 = {"tick": max(st0["tick"], st1["tick"] - 2 * rtt - 10)}
+            # the change is at END's reply, which the host answered with the STATUS of
+            # tick t1; with less than a PWM period of host latency (10 ms of guest time,
+            # some 50 ms of wall time here) the window [t1 - P + 1, t1] holds one grid
+            # tick, which the next run's boundary picks.
+            st0 = {"tick": max(st0["tick"], st1["tick"] - P + 1)}
             self.fig.rtt_pinned_splits += 1
         if how == "truncated":
             # UPLOAD_END refused with UPLOAD_SIZE restarted the grid too; the re-upload that
@@ -606,7 +607,11 @@ class Board:
             # breach the board did not make; the reference is exact no more until a reboot
             self.fig.approx_table_splits += 1
             self.ref_ok = False
-        g = max(cands) if cands else t0 + 1
+        if (
+            not cands
+        ):  # the change was earlier than the window: the latest grid tick before
+            cands = [run_tick - ((run_tick - t0 - 1) // P + 1) * P]
+        g = max(cands)
         # events since the change belong to the new grid (none: the board was idle)
         keep = [e for e in self.events if e.tick >= g]
         self.events = [e for e in self.events if e.tick < g]
@@ -1165,7 +1170,8 @@ def main() -> int:
     out = Path(args.out or ROOT / "out" / "reliability" / f"soak-{args.board}.json")
     with tempfile.TemporaryDirectory(prefix="smadrive-soak-") as tmp:
         soak = Soak(args.board, args.hours, args.seed, Path(tmp), Path(args.sma_posix),
-                    args.noise, tuple(int(x) for x in args.channels.split(",")))  # fmt: skip
+                    args.noise, tuple(int(x) for x in args.channels.split(",")),
+                    skip=tuple(args.skip_table))  # fmt: skip
         soak.epochs = args.epochs
         soak.progress = out.with_suffix(".partial.json")
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -1183,6 +1189,8 @@ def main() -> int:
                 b.target.close()
     d = fig.as_json()
     d["ok"], d["error"] = ok, error
+    d["skipped_tables"] = args.skip_table
+    d["channels"] = args.channels
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(d, indent=1) + "\n")
     print_figures(d)
