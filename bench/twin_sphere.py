@@ -1,0 +1,161 @@
+"""The spherical robot on the twin: work-precision of the 24 s S111 -> S-1-11 transition
+(orientation and displacement error against a fine reference, per dt), and the paper's sphere
+figures (climbs 6 and 10 degrees, jumps 70 and 180 mm) beside the twin's, with their
+sensitivity to the estimated parameters (strip thickness, masses, stretch penalty). Prints
+markdown tables (docs/validation-sphere.md).
+
+    .venv/bin/python bench/twin_sphere.py [--quick] [--only wp|paper]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from twin_common import SCENES, best_of, need_build, run, sets
+
+TRANSITION = SCENES / "sphere-transition.toml"
+
+
+def quat_angle_deg(a: list[float], b: list[float]) -> float:
+    """Angle of the rotation between two unit quaternions (w, x, y, z)."""
+    d = abs(sum(x * y for x, y in zip(a, b)))
+    return math.degrees(2.0 * math.acos(min(1.0, d)))
+
+
+def errors(r: dict, ref: dict) -> tuple[float, float]:
+    """(displacement error %, orientation error %) of a run against the reference: the 3-D
+    COM displacement error over the reference displacement, and the angle between the end
+    orientations over the reference's rotation."""
+    d = [x - y for x, y in zip(r["displacement_mm"], ref["displacement_mm"])]
+    dn = math.sqrt(sum(x * x for x in ref["displacement_mm"]))
+    e_disp = 100.0 * math.sqrt(sum(x * x for x in d)) / dn
+    e_rot = (
+        100.0
+        * quat_angle_deg(
+            r["pose_end"]["quaternion_wxyz"], ref["pose_end"]["quaternion_wxyz"]
+        )
+        / max(ref["rotation_deg"], 1e-9)
+    )
+    return e_disp, e_rot
+
+
+def work_precision(quick: bool) -> None:
+    ref_dt = "1 ms" if quick else "0.5 ms"
+    ref = run(TRANSITION, "--dt", ref_dt, *sets('options.newton_tol = "1e-9 m"'))
+    print(
+        f"\n### Transition S111 -> S-1-11, 24 s (reference: implicit Euler, dt {ref_dt}, "
+        f"Newton tol 1 nm)\n"
+    )
+    print(
+        f"reference: displacement {[round(x, 2) for x in ref['displacement_mm']]} mm, "
+        f"rotation {ref['rotation_deg']:.2f} deg, octant {ref['octant_start']} -> "
+        f"{ref['octant_end']} (three points: {ref['three_point_end']}), "
+        f"CPU {ref['cpu_s']:.1f} s\n"
+    )
+    print(
+        "| dt, Jacobian reuse | displacement mm | rotation deg | octant end | "
+        "disp. error % | orient. error % | CPU s | steps | factorizations |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    pts = ["1 ms", "2 ms", "5 ms", "10 ms", "20 ms"]
+    if quick:
+        pts = ["2 ms", "5 ms", "10 ms"]
+    cases = [(dt, 20) for dt in pts] + [("5 ms", 0)]
+    for dt, reuse in cases:
+        r = best_of(
+            1 if quick else 2,
+            TRANSITION,
+            "--dt",
+            dt,
+            *sets(f"options.jacobian_reuse = {reuse}"),
+        )
+        label = f"{dt}, reuse {reuse}"
+        if not r["valid"]:
+            why = next(
+                (w for w in r["warnings"] if "blow" in w or "NaN" in w), "invalid"
+            )
+            print(
+                f"| {label} | - | - | - | - | - | {r['cpu_s']:.2f} | {r['steps']} | {why[:50]} |"
+            )
+            continue
+        ed, eo = errors(r, ref)
+        print(
+            f"| {label} | {[round(x, 1) for x in r['displacement_mm']]} | "
+            f"{r['rotation_deg']:.2f} | {r['octant_end']} | {ed:.2f} | {eo:.2f} | "
+            f"{r['cpu_s']:.2f} | {r['steps']} | {r['factorizations']} |"
+        )
+
+
+# The estimated parameters and the readings around them (docs/model-sphere.md, section 2).
+VARIANTS: list[tuple[str, list[str]]] = [
+    ("nominal (t 0.1 mm, 5 g budget, k_stretch 1e5 N/m)", []),
+    ("strip t 0.05 mm (same mass: 2x wider)", ['rings.thickness = "0.05 mm"']),
+    ("strip t 0.15 mm (same mass)", ['rings.thickness = "0.15 mm"']),
+    ("strip t 0.2 mm (same mass)", ['rings.thickness = "0.2 mm"']),
+    (
+        "strips 1.5 g (coils heavier: 3.45 g)",
+        ['rings.mass = "1.5 g"', 'coils.inner_mass = "0.0479 g"'],
+    ),
+    (
+        "strips 3.2 g (coils lighter)",
+        ['rings.mass = "3.2 g"', 'coils.inner_mass = "0.0094 g"'],
+    ),
+    ("stretch E A / l (steel's own)", ['rings.k_stretch = "auto"']),
+    ("no out-of-plane stiffness (isotropic hinge)", ["rings.out_of_plane = 0.0"]),
+]
+
+
+def paper(quick: bool) -> None:
+    variants = VARIANTS[:3] if quick else VARIANTS
+    print("\n### Slopes: climb_x (Fig. 24-(b) design), 48 s (two transitions)\n")
+    print("paper (hardware): the sphere climbs 6 and 10 degree slopes.\n")
+    print(
+        "| reading | slope | climb mm (along the slope) | rise mm | octant end | CPU s | notes |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name, extra in variants:
+        for deg in (6, 10):
+            r = run(SCENES / f"sphere-slope-{deg}.toml", *sets(*extra))
+            if not r["valid"]:
+                print(
+                    f"| {name} | {deg} deg | - | - | - | {r['cpu_s']:.1f} | invalid |"
+                )
+                continue
+            note = "; ".join(w[:40] for w in r["warnings"])
+            print(
+                f"| {name} | {deg} deg | {r['climb_mm']:+.1f} | {r['rise_mm']:+.1f} | "
+                f"{r['octant_end']} | {r['cpu_s']:.1f} | {note} |"
+            )
+    print("\n### Jumps: jump_a (Fig. 27-(a)) and jump_b (Fig. 27-(b)), from S11-1\n")
+    print("paper (hardware): 70 mm (jump_a) and 180 mm (jump_b).\n")
+    print(
+        "| reading | pattern | jump height mm (COM rise) | clearance mm | horizontal mm | CPU s |"
+    )
+    print("|---|---|---|---|---|---|")
+    for name, extra in variants:
+        for sc in ("a", "b"):
+            r = run(SCENES / f"sphere-jump-{sc}.toml", *sets(*extra))
+            if not r["valid"]:
+                print(f"| {name} | jump_{sc} | - | - | - | {r['cpu_s']:.1f} |")
+                continue
+            print(
+                f"| {name} | jump_{sc} | {r['jump_height_mm']:.1f} | {r['clearance_mm']:.1f} | "
+                f"{r['horizontal_mm']:.1f} | {r['cpu_s']:.1f} |"
+            )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer points (about 1 min)")
+    ap.add_argument("--only", choices=["wp", "paper"], help="one part only")
+    a = ap.parse_args()
+    need_build()
+    if a.only in (None, "wp"):
+        work_precision(a.quick)
+    if a.only in (None, "paper"):
+        paper(a.quick)
+
+
+if __name__ == "__main__":
+    main()
