@@ -86,10 +86,11 @@ std::string SphereResultJson(const SphereScene& sc, const std::string& table,
     << ", \"rotation_deg\": " << metric(r.rotation_deg) << ", \"pose_start\": " << PoseJson(r.start)
     << ", \"pose_end\": " << PoseJson(r.end);
   o << ", \"sim_s\": " << Num(r.sim_s) << ", \"wall_s\": " << Num(r.wall_s)
-    << ", \"steps\": " << r.steps << ", \"newton_iters\": " << r.newton_iters
-    << ", \"force_evals\": " << r.force_evals << ", \"factorizations\": " << r.factorizations
-    << ", \"step_splits\": " << r.step_splits << ", \"particles\": " << r.particles
-    << ", \"coils\": " << r.coils << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
+    << ", \"cpu_s\": " << Num(r.cpu_s) << ", \"steps\": " << r.steps
+    << ", \"newton_iters\": " << r.newton_iters << ", \"force_evals\": " << r.force_evals
+    << ", \"factorizations\": " << r.factorizations << ", \"step_splits\": " << r.step_splits
+    << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
+    << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
     << ", \"max_coil_force_mN\": " << Num(r.max_coil_force_mN)
     << ", \"com_start_mm\": " << Arr(r.com_start, 3, 1e3)
     << ", \"com_end_mm\": " << Arr(r.com_end, 3, 1e3)

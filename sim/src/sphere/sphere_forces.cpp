@@ -90,7 +90,8 @@ void CoilForces3(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd
     const double xdot = (P3(v, sg.j) - P3(v, sg.i)).dot(e);
     const double Fa = F[sg.coil];
     if (h <= 0.0) {  // no step: the explicit segment law (force checks in the tests)
-      const double T = CoilSegment(cp, sg, x, xdot, xd[s], Fa).tension;
+      double T = CoilSegment(cp, sg, x, xdot, xd[s], Fa).tension;
+      if (m.slack) T = std::max(T, 0.0);
       f.segment<3>(3 * sg.i) += T * e;
       f.segment<3>(3 * sg.j) -= T * e;
       continue;
@@ -124,9 +125,15 @@ void CoilForces3(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd
       dTdx = cp.k;
       dTdv = cp.b;
     }
-    const double T = cp.k * (x - xd1 - sg.xv0) + cp.b * (xdot - (xd1 - xd0) / h) + Fp;
+    double T = cp.k * (x - xd1 - sg.xv0) + cp.b * (xdot - (xd1 - xd0) / h) + Fp;
+    // A slack coil (coils.slack): a thin 45 mm helix buckles instead of pushing, so a segment
+    // under compression carries nothing (a chain of pushing segments buckles sideways without
+    // limit: the jump square's chains did, at 20 m/s).
+    const bool slack = m.slack && T < 0.0;
+    if (slack) T = 0.0, dTdx = dTdv = 0.0;
     if (out.xd_new) (*out.xd_new)[s] = xd1;
-    out.modes = out.modes * 31u + static_cast<uint64_t>(free ? 1 : (xd1 == xd0 ? 2 : 3));
+    out.modes =
+        out.modes * 31u + static_cast<uint64_t>(slack ? 4 : (free ? 1 : (xd1 == xd0 ? 2 : 3)));
     if (out.jac) {
       Mat3 ee = e * e.transpose();
       Mat3 c =

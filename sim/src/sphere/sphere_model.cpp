@@ -145,6 +145,7 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
   }
 
   // Coils: chains of `segments` three-element segments with inner particles between.
+  m.slack = sc.coil_slack;
   m.cp.k = cd.k;
   m.cp.b = cd.b;
   m.cp.c = cd.c;

@@ -51,6 +51,7 @@ struct SphereModel {
   std::array<std::vector<int>, 3> ring;  // particle index of ring point 0..N-1, per ring
   CoilParams cp;
   double k_stretch = 0, b_stretch = 0, k_in = 0, k_out = 0, b_bend = 0;
+  bool slack = true;                                      // coils carry tension only (coils.slack)
   double strip_width = 0, ei_in = 0, ei_out = 0, gj = 0;  // m, N*m^2 (docs/model-sphere.md)
   double gravity = 9.81;
   // Ground: the plane n . x = 0 through the origin, n tilted from +z so that it rises toward +x.

@@ -255,6 +255,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Number("coils.max_contraction", &co.max_contraction, 0.0, 0.95);
   r.Bool("coils.contraction_stop", &co.contraction_stop);
   r.Bool("coils.extension_stop", &co.extension_stop);
+  r.Bool("coils.slack", &sc.coil_slack);
   if (r.String("coils.cold", &s)) {
     if (s == "free")
       co.cold = ColdMode::kFree;

@@ -43,6 +43,7 @@ struct SphereScene {
   DriveDef drive;
   OptionsDef options;  // implicit_euler only; fidelity full or pwm_average
   RobotDef robot;
+  bool coil_slack = true;        // coils.slack: a compressed coil buckles and carries nothing
   double end_mass = 0.02933e-3;  // kg at each coil end on a ring: crimp + 1/6 of the coil wire
   int jacobian_reuse = 20;       // steps an implicit factor may serve (0: refactorise every step)
 };

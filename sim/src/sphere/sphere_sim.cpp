@@ -151,6 +151,7 @@ void SphereSimulator::Begin(bool record_traj) {
         (1 + nd));
   Record();
   t0_ = std::chrono::steady_clock::now();
+  c0_ = std::clock();
   if (scene_.drive.settle > 0.0) {
     std::array<double, SMA_MAX_CHANNELS> off{};
     Advance(scene_.drive.settle, off, false);
@@ -253,6 +254,7 @@ SphereResult SphereSimulator::Finish() {
   const SphereModel& m = model_;
   const OptionsDef& op = scene_.options;
   res_.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  res_.cpu_s = static_cast<double>(std::clock() - c0_) / CLOCKS_PER_SEC;
   SampleEnergy();
   if (!table_path_.empty())
     for (auto& w : drive_.TakeWarnings()) res_.warnings.push_back(w);

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <chrono>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,7 @@ struct SphereResult {
   double disp_mm[3] = {0, 0, 0};
   double com_start[3] = {0, 0, 0}, com_end[3] = {0, 0, 0};
   double sim_s = 0, wall_s = 0;
+  double cpu_s = 0;  // process CPU time of the run (one core; the machine may be shared)
   long steps = 0, newton_iters = 0, factorizations = 0, force_evals = 0, step_splits = 0,
        newton_fail = 0;
   int particles = 0, coils = 0, segments = 0;
@@ -95,6 +97,7 @@ class SphereSimulator {
   Mat3 rot0_ = Mat3::Identity();
   long penetration_steps_ = 0;
   std::chrono::steady_clock::time_point t0_;
+  std::clock_t c0_ = 0;
 };
 
 }  // namespace sphere
