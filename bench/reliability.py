@@ -35,10 +35,14 @@ COMMANDS = {
 
 
 def load(name: str) -> dict | None:
-    try:
-        return json.loads((DIR / name).read_text())
-    except (OSError, ValueError):
-        return None
+    """A run's figures; a soak still running (or stopped early) has only its figures after
+    the last whole epoch, NAME.partial.json, shown as partial."""
+    for path in (DIR / name, DIR / name.replace(".json", ".partial.json")):
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+    return None
 
 
 def fuzz_lines(d: dict) -> list[str]:
@@ -53,6 +57,8 @@ def fuzz_lines(d: dict) -> list[str]:
 
 def soak_lines(d: dict) -> list[str]:
     status = "PASS" if d.get("ok") else f"FAIL: {d.get('error')}"
+    if d.get("partial"):
+        status = f"PARTIAL (figures after the last whole epoch; target {d['hours_target']:g} h)"
     lives = d.get("processes", [])
     longest = max(lives, key=lambda x: x["ticks"]) if lives else None
     out = [f"  {status}"]

@@ -794,9 +794,18 @@ class Soak:
     def _running(self, b: Board, ticks: int = 20_000) -> None:
         """Start a pattern and let it play a little (the fault comes mid-run)."""
         t = ct.parse(b.active)
-        b.drain()
         endless = [i for i, p in enumerate(t.patterns) if p[3] == 0]
-        b.link.run(self.rng.choice(endless or list(range(len(t.patterns)))))
+        if (
+            not endless
+        ):  # the fault must come mid-run: a table with an endless pattern first
+            ok = [
+                x for x in b.tables if any(p[3] == 0 for p in ct.parse(x[1]).patterns)
+            ]
+            self.act_upload_valid(b, self.rng.choice(ok))
+            t = ct.parse(b.active)
+            endless = [i for i, p in enumerate(t.patterns) if p[3] == 0]
+        b.drain()
+        b.link.run(self.rng.choice(endless))
         self.fig.runs += 1
         st0 = b.status()
         while True:
@@ -836,7 +845,7 @@ class Soak:
         self._expect_fault(b, "ESTOP", 96)
 
     def act_heartbeat(self, b: Board) -> None:
-        self._running(b, 2_000)
+        self._running(b, 200)  # the shortest synthetic pattern lasts 1200 ticks
         self.fig.faults_injected["heartbeat_lost"] += 1
         b.link.heartbeat(
             50
@@ -850,6 +859,7 @@ class Soak:
             b.status()["state"] == "idle"
         ):  # a finite pattern ended before the dead-man bit
             self.fig.faults_injected["heartbeat_lost"] -= 1
+            self.fig.faults_injected += Counter()  # drops the kind if it is now 0
             b.link.heartbeat(0)
             return
         b.link.heartbeat(0)
