@@ -54,7 +54,8 @@ def test_a_short_soak_keeps_every_limit_every_table_and_every_telemetry_number(
     assert d["violations"] == 0 and d["reference_mismatches"] == 0
     assert d["telemetry_gaps_clean"] == 0 and d["telemetry_lost_events"] == 0
     assert d["edges_checked"] > 1000 and d["pin_edges_compared"] > 0
-    assert d["faults_recovered"] == d["faults_injected"]
+    nonzero = {k: v for k, v in d["faults_injected"].items() if v}
+    assert d["faults_recovered"] == nonzero
     kinds = set(d["faults_injected"])
     assert {
         "estop",
