@@ -782,9 +782,10 @@ class Soak:
             self.refused(b, "truncated", table, how="truncated", code=79)
         else:
             other = 22 if b.n == 9 else 9
-            self.refused(
-                b, "channels", self.rng.choice(self.shipped[other])[1], code=75
-            )
+            tabs = [t for _n, t in self.shipped[other]] or [
+                su.walk_table(other, salt=1)
+            ]
+            self.refused(b, "channels", self.rng.choice(tabs), code=75)
 
     def act_limit(self, b: Board) -> None:
         tabs = limit_breakers(b.n, self.slow_ok)
