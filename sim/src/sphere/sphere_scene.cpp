@@ -328,6 +328,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Integer("options.newton_freeze", &op.newton_freeze, 1, 100);
   r.Bool("options.exact_hessian", &op.exact_hessian);
   r.Integer("options.jacobian_reuse", &sc.jacobian_reuse, 0, 10000);
+  r.Bool("options.refactor_on_branch", &sc.refactor_on_branch);
   if (r.String("options.fidelity", &s)) {
     if (!ParseFidelity(s, &op.fidelity) || op.fidelity == Fidelity::kLumped)
       r.Fail("options.fidelity",

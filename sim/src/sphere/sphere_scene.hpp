@@ -43,9 +43,10 @@ struct SphereScene {
   DriveDef drive;
   OptionsDef options;  // implicit_euler only; fidelity full or pwm_average
   RobotDef robot;
-  bool coil_slack = true;        // coils.slack: a compressed coil buckles and carries nothing
-  double end_mass = 0.02933e-3;  // kg at each coil end on a ring: crimp + 1/6 of the coil wire
-  int jacobian_reuse = 20;       // steps an implicit factor may serve (0: refactorise every step)
+  bool refactor_on_branch = true;  // options.refactor_on_branch: new factor when a branch flips
+  bool coil_slack = true;          // coils.slack: a compressed coil buckles and carries nothing
+  double end_mass = 0.02933e-3;    // kg at each coil end on a ring: crimp + 1/6 of the coil wire
+  int jacobian_reuse = 20;         // steps an implicit factor may serve (0: refactorise every step)
 };
 
 // True when the scene file has `[robot] kind = "sphere"` (main.cpp dispatches on it). Reads

@@ -375,7 +375,7 @@ bool SphereSimulator::StepImplicit(double h) {
     ++res_.newton_iters;
     out.freeze = it + 1 >= op.newton_freeze;
     bool fresh = false;
-    if ((it == 0 && !reuse) || cur_modes != factored_modes) {
+    if ((it == 0 && !reuse) || (scene_.refactor_on_branch && cur_modes != factored_modes)) {
       if (!factor_at_vk()) return false;
       fresh = true;
     }
