@@ -27,6 +27,7 @@ const char* kUsage =
     "       smatwin ensemble SCENE.toml [options] [--n N] [--spread-angle \"0.5 deg\"]\n"
     "                                   [--spread-start \"20 ms\"]\n"
     "       smatwin check SCENE.toml [options]   (read and compile only)\n"
+    "  a scene with [robot] kind = \"sphere\" is the spherical robot (docs/model-sphere.md)\n"
     "options:\n"
     "  --json                 print one JSON object (default for run/ensemble)\n"
     "  --traj FILE.npy        write the trajectory: float64 (frames, 1 + 2*particles),\n"
