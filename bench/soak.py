@@ -947,6 +947,9 @@ class Soak:
         b.boot(extra=["--hang-after-ticks", "3000"], why="reboot for a watchdog hang")
         t = ct.parse(b.active)
         endless = [i for i, p in enumerate(t.patterns) if p[3] == 0] or [0]
+        # telemetry off: nobody reads it while we wait, and a board with output pending
+        # stands still in virtual time (it would never reach the hang)
+        b.link.telemetry(0)
         b.link.run(endless[0])  # board time reaches tick 3000 and the loop hangs
         try:
             rc = b.target.wait_exit(20)
