@@ -5,6 +5,7 @@
 #   FUZZ_PARALLEL=N  run N targets at once (default 1); each is one process under nice -n 10
 #   FUZZ_EXAMPLES=N  examples of the hypothesis test (default: the --runs count, capped 200000)
 #   FUZZ_MAX_SECONDS=S  with --runs: stop a target after S seconds even if N is not reached
+#   FUZZ_ACCUMULATE=1   add this run's figures to the target's previous ones (see below)
 # The grown corpus is kept in out/fuzz/corpus/<target> (seeded from fuzz/corpus/<target>),
 # crashing inputs land in out/fuzz/artifacts/<target>/: see docs/fuzzing.md to turn one into
 # a regression test.
@@ -32,7 +33,24 @@ cmake --build --preset fuzz -j "${JOBS:-2}" >/dev/null
 BIN=build/fuzz/fuzz
 RES=out/fuzz/results
 mkdir -p "$RES" out/reliability
-for t in "${targets[@]}"; do rm -f "$RES/$t.json"; done # others' figures are kept
+# Others' figures are kept; with FUZZ_ACCUMULATE=1 a target's new run adds to its previous
+# one (a campaign in several runs, e.g. resumed after a fix): execs, crashes and seconds sum.
+if [ -z "${FUZZ_ACCUMULATE:-}" ]; then
+  for t in "${targets[@]}"; do rm -f "$RES/$t.json"; done
+fi
+accumulate() { # accumulate FILE JSON-LINE: write the line, added to FILE's figures if kept
+  if [ -n "${FUZZ_ACCUMULATE:-}" ] && [ -f "$1" ]; then
+    .venv/bin/python - "$1" "$2" <<'PY'
+import json, sys
+old, new = json.load(open(sys.argv[1])), json.loads(sys.argv[2])
+for k in ("execs", "crashes", "seconds"):
+    new[k] = round(old[k] + new[k], 1) if k == "seconds" else old[k] + new[k]
+open(sys.argv[1], "w").write(json.dumps(new) + "\n")
+PY
+  else
+    echo "$2" >"$1"
+  fi
+}
 
 run_libfuzzer() { # run_libfuzzer TARGET: one fuzzer, its figures into $RES/TARGET.json
   local t=$1 work=out/fuzz/corpus/$1 art=out/fuzz/artifacts/$1 log=out/fuzz/$1.log
@@ -43,7 +61,10 @@ run_libfuzzer() { # run_libfuzzer TARGET: one fuzzer, its figures into $RES/TARG
   if [ "$mode" = runs ]; then limit=(-runs="$amount"); else limit=(-max_total_time="$amount"); fi
   [ -n "${FUZZ_MAX_SECONDS:-}" ] && limit+=(-max_total_time="$FUZZ_MAX_SECONDS")
   local before
-  before=$(find "$art" -type f | wc -l)
+  # Crashes only: libFuzzer also writes slow-unit-* files (a unit slower than 10 s of wall time,
+  # which on a loaded machine says more about the machine than about the input).
+  before=$(find "$art" -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' \
+    -o -name 'oom-*' \) | wc -l)
   t0=$(date +%s.%N)
   # -timeout: a unit slower than 60 s is reported (the targets bound their own work, see
   # fuzz_common.h); libFuzzer stops at the first crash, which is then counted below.
@@ -51,10 +72,11 @@ run_libfuzzer() { # run_libfuzzer TARGET: one fuzzer, its figures into $RES/TARG
     -print_final_stats=1 -artifact_prefix="$art/" "$work" >"$log" 2>&1 || true
   t1=$(date +%s.%N)
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
-  crashes=$(($(find "$art" -type f | wc -l) - before))
+  crashes=$(($(find "$art" -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' \
+    -o -name 'oom-*' \) | wc -l) - before))
   corpus=$(find "$work" -type f | wc -l)
-  printf '{"name": "%s", "execs": %s, "crashes": %s, "seconds": %.1f, "corpus": %s}\n' \
-    "$t" "${execs:-0}" "$crashes" "$(awk "BEGIN {print $t1 - $t0}")" "$corpus" >"$RES/$t.json"
+  accumulate "$RES/$t.json" "$(printf '{"name": "%s", "execs": %s, "crashes": %s, "seconds": %.1f, "corpus": %s}' \
+    "$t" "${execs:-0}" "$crashes" "$(awk "BEGIN {print $t1 - $t0}")" "$corpus")"
 }
 
 run_hypothesis() { # the compiler's source parser: tests/python/test_source_fuzz.py
@@ -67,8 +89,8 @@ run_hypothesis() { # the compiler's source parser: tests/python/test_source_fuzz
     rc=$?
   t1=$(date +%s.%N)
   execs=$(sed -n 's/.*source fuzz: \([0-9]*\) examples.*/\1/p' "$log" | awk '{s += $1} END {print s + 0}')
-  printf '{"name": "source", "execs": %s, "crashes": %s, "seconds": %.1f, "corpus": %s}\n' \
-    "$execs" "$([ $rc -eq 0 ] && echo 0 || echo 1)" "$(awk "BEGIN {print $t1 - $t0}")" 0 >"$RES/source.json"
+  accumulate "$RES/source.json" "$(printf '{"name": "source", "execs": %s, "crashes": %s, "seconds": %.1f, "corpus": %s}' \
+    "$execs" "$([ $rc -eq 0 ] && echo 0 || echo 1)" "$(awk "BEGIN {print $t1 - $t0}")" 0)"
 }
 
 running=0
