@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import struct
+from pathlib import Path
 
 import pytest
 import support as su
 from smadrive import api
 from smadrive import protocol as pr
+from smadrive.compiler import compile_source
 from smadrive.errors import BoardFaultError, ChannelMismatchError, ExitCode, Interrupted
+from smadrive.source import load_source
 
 
 @pytest.mark.quick
@@ -140,6 +143,38 @@ def test_a_22_channel_table_on_a_9_channel_board_is_refused_keeping_the_old(targ
     assert e.value.code == ExitCode.BOARD_MISMATCH
     assert link.bytes_sent - sent < 64
     assert link.identify()["crc"] == su.crc_of(old)
+
+
+SHIPPED = sorted(
+    (Path(__file__).resolve().parent.parent / "tools" / "patterns").glob("*.toml")
+)
+
+
+@pytest.mark.parametrize("source", SHIPPED, ids=lambda p: p.stem)
+def test_every_shipped_table_is_verified_whole_or_refused_for_its_channels_without_a_reset(
+    target, source
+):
+    # The board validates a whole table (its run check plays every pattern) before it answers;
+    # the sphere's long patterns once kept the M4 there past its watchdog (a reset mid-upload).
+    compiled = compile_source(load_source(source))
+    table = compiled.data
+    link = target.link()
+    old = su.walk_table(target.channels, salt=21)
+    link.upload(old)
+    before = link.identify()
+    if compiled.table.channel_count == target.channels:
+        res = link.upload(table)
+        assert res["crc"] == su.crc_of(table)
+        want = su.crc_of(table)
+    else:  # sent anyway, past the tools' own check: the board's answer, not a reset
+        err = su.refused(link, table)
+        assert err.name == "BOARD_CHANNELS", str(err)
+        want = su.crc_of(old)
+    after = link.identify()
+    assert after["crc"] == want
+    assert (
+        after["reset_reason"] == before["reset_reason"]
+    )  # no watchdog reset on the way
 
 
 def test_ctrl_c_during_flashing_leaves_the_old_table_and_says_so(target):

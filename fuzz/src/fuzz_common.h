@@ -30,10 +30,11 @@ static inline int fuzz_is_run_check_code(sma_err e) {
  * legal (pattern-table.md 4.3, E_NOT_STEADY at 2^22) but takes seconds under the sanitizers;
  * a fuzzer that keeps finding such tables does little else. Validation calls its poll hook
  * (the board's watchdog kick) every SMA_VALIDATE_POLL_PERIODS periods: after FUZZ_MAX_POLLS of
- * them the input is abandoned (longjmp back to the target, nothing checked, nothing kept). The
+ * them (FUZZ_MAX_PERIODS periods) the input is abandoned (longjmp back to the target, nothing checked, nothing kept). The
  * 2^22 bound itself is covered by the golden vectors not_steady and not_steady_by_one.
  */
-#define FUZZ_MAX_POLLS 3u
+#define FUZZ_MAX_PERIODS 49152u /* about 50 000 periods of run check per input */
+#define FUZZ_MAX_POLLS (FUZZ_MAX_PERIODS / SMA_VALIDATE_POLL_PERIODS)
 static jmp_buf fuzz_escape;
 static unsigned fuzz_polls;
 static int fuzz_bounded;

@@ -132,7 +132,7 @@ sma_err sma_table_validate(sma_table *t, const uint8_t *bytes, uint32_t len, sma
 /* As sma_table_validate, calling poll(poll_ctx) every SMA_VALIDATE_POLL_PERIODS periods of the
  * run check (the board kicks its watchdog there: a table slow to settle can take minutes). */
 typedef void (*sma_poll_fn)(void *ctx);
-#define SMA_VALIDATE_POLL_PERIODS 16384u
+#define SMA_VALIDATE_POLL_PERIODS 1024u
 sma_err sma_table_validate_poll(sma_table *t, const uint8_t *bytes, uint32_t len, sma_error *err,
                                 sma_poll_fn poll, void *poll_ctx);
 
