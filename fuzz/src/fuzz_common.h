@@ -29,9 +29,10 @@ static inline int fuzz_is_run_check_code(sma_err e) {
  * Bounded time per input. A table whose run check needs millions of periods to settle is
  * legal (pattern-table.md 4.3, E_NOT_STEADY at 2^22) but takes seconds under the sanitizers;
  * a fuzzer that keeps finding such tables does little else. Validation calls its poll hook
- * (the board's watchdog kick) every SMA_VALIDATE_POLL_PERIODS periods: after FUZZ_MAX_POLLS of
- * them (FUZZ_MAX_PERIODS periods) the input is abandoned (longjmp back to the target, nothing checked, nothing kept). The
- * 2^22 bound itself is covered by the golden vectors not_steady and not_steady_by_one.
+ * (the board's watchdog kick) every SMA_VALIDATE_POLL_PERIODS periods: after FUZZ_MAX_POLLS
+ * of them (FUZZ_MAX_PERIODS periods) the input is abandoned (longjmp back to the target,
+ * nothing checked, nothing kept). The 2^22 bound itself is covered by the golden vectors
+ * not_steady and not_steady_by_one.
  */
 #define FUZZ_MAX_PERIODS 49152u /* about 50 000 periods of run check per input */
 #define FUZZ_MAX_POLLS (FUZZ_MAX_PERIODS / SMA_VALIDATE_POLL_PERIODS)
