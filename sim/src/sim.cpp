@@ -117,7 +117,9 @@ void Simulator::Begin(bool record_traj) {
     const int ne = static_cast<int>(m.springs.size());
     ws_.cY.setZero(nd, ne);
     ws_.cS.setZero(ne, ne);
-    ws_.cLlt = Eigen::LLT<Eigen::MatrixXd>(ne);
+    // Size the factor's storage here, not in a step; a factor of the identity also leaves its
+    // status defined (a sized LLT copied in before any compute() reads it uninitialised).
+    ws_.cLlt.compute(Eigen::MatrixXd::Identity(ne, ne));
     ws_.cG.setZero(ne);
     ws_.cN.setZero(2 * ne);
   }
