@@ -84,8 +84,9 @@ def one_rate(
             r["uploads_tried"] += 1
             try:
                 got = link.upload(table)
-            except pr.LinkTimeout:
+            except pr.LinkTimeout as e:
                 r["gave_up"] += 1
+                r.setdefault("gave_up_why", []).append(str(e))
                 allowed.add(su.crc_of(table))
                 if not reconnect(link, r):
                     break

@@ -72,6 +72,9 @@ RUN_END_CAUSES = {0: "done", 1: "stop", 2: "fault"}
 # Limits of the board side (firmware/core/include/sma/proto.h).
 BLOCK_MAX = 256
 WINDOW_MAX = 8
+# How far before a pipeline's first number the board may still expect: a stalled one sent at
+# most a segment of frames past what it applied (upload segments are 16 frames).
+RENUMBER_MAX = 64
 TABLE_MAX = 13292
 
 STATUS_NAMES = {
@@ -509,7 +512,11 @@ class Link:
         def go_back(idx: int) -> None:
             nonlocal sent, redone
             if budget is not None and redone + (sent - idx) > budget and sent > idx:
-                self.seq = seqs[acked - 1] if acked else (base - 1) & 0xFF
+                # Past everything sent, not back to the last acknowledged: the board may have
+                # applied frames whose replies were lost, and reusing their numbers would make
+                # it answer new commands from its reply cache. Where it missed some, its
+                # ERROR names an earlier number and the next pipeline renumbers from there.
+                self.seq = seqs[sent - 1]
                 raise Stalled(replies[:acked])
             self.retransmits += sent - idx
             redone += sent - idx
@@ -540,6 +547,15 @@ class Link:
                     expected = f.seq
                     if expected == went_back_to:
                         continue  # the rest of a window already being resent
+                    if acked == 0 and 0 < ((base - expected) & 0xFF) <= RENUMBER_MAX:
+                        # The board expects a number before this call's first: an earlier
+                        # pipeline stalled and the board never applied its last frames (their
+                        # data is resent by the caller). Number these commands from there.
+                        base = expected
+                        seqs[:] = [(base + i) & 0xFF for i in range(len(commands))]
+                        go_back(0)
+                        went_back_to = base
+                        continue
                     idx = next((i for i in range(acked, sent) if seqs[i] == expected), acked)
                     go_back(idx)
                     went_back_to = seqs[idx]
