@@ -16,6 +16,7 @@ out/reliability/properties.json (bench/reliability.py prints them).
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import time
@@ -249,19 +250,32 @@ def check_boot(boot: Boot) -> int:
     assert not su.kind(evs, pr.EV_LOST) and su.dense(evs), (
         "telemetry lost: no exact check"
     )
-    table = boot.table
-    lim, ref = ct.rest(ct.parse(table)), ct.rest(ct.parse(table))
     starts = su.run_started(evs)
-    cuts = []  # (last tick on the old grid, table active after)
+    options = []  # per table change: the ticks where the board may have restarted its grid
     for t0, t1, after in boot.changes:
         # The board restarted its grid at a tick in [t0, t1] (posix: mostly t0 == t1): the
-        # run the script starts right after is on the new grid and pins it.
+        # run the script starts right after is on the new grid and pins it to one tick per
+        # PWM period in the window. On QEMU the window can span more than a period (guest
+        # time runs during the host's round trips): then each candidate is tried, and the
+        # boot passes if one placement of the changes makes every stretch check.
         run = next(e.tick for e in starts if e.tick > t1)
         cands = [g for g in range(t0 + 1, t1 + 2) if (run - g) % P == 0]
-        assert len(cands) == 1, (
-            f"table change in [{t0}, {t1}]: grid not pinned by {run}"
+        assert cands, (
+            f"table change in [{t0}, {t1}]: no grid tick fits the run at {run}"
         )
-        cuts.append((cands[0] - 1, after))
+        options.append([(g - 1, after) for g in cands])
+    combos = list(itertools.islice(itertools.product(*options), 64))
+    first_error = None
+    for cuts in combos:
+        try:
+            return _check_stretches(boot.table, evs, list(cuts))
+        except AssertionError as e:
+            first_error = first_error or e
+    raise first_error
+
+
+def _check_stretches(table: bytes, evs, cuts) -> int:
+    lim, ref = ct.rest(ct.parse(table)), ct.rest(ct.parse(table))
     last = max((e.tick for e in evs), default=0)
     lo, grid, checked = -1, None, 0
     for hi, after in [*cuts, (max(last, cuts[-1][0] if cuts else 0), None)]:
