@@ -78,6 +78,19 @@ struct SegEval {
 SegEval CoilSegment(const CoilParams& cp, const CoilSeg& sg, double x, double xdot, double xd,
                     double F);
 
+// One segment over an implicit step of length h (backward Euler on its series dashpot,
+// c dx_d/dt = k (x - x_d - x_v0) + b (dx/dt - dx_d/dt) - F_d, solved locally so the dashpot
+// enters the Jacobian): tension at the end of the step, its derivatives along the segment,
+// the dashpot's new length and whether it slid. With `mode` set the slide branch is read
+// from it when `freeze` (Newton on a fixed active set), else written to it. Shared by the
+// planar and the sphere twins: the segment law is one-dimensional.
+struct SegStep {
+  double tension, dTdx, dTdv, xd1;
+  bool free;
+};
+SegStep CoilSegmentImplicit(const CoilParams& cp, const CoilSeg& sg, double x, double xdot,
+                            double xd0, double F, double h, uint8_t* mode, bool freeze);
+
 // Holds the shell's edges at their rest lengths (options.stretch = constraint). Project moves
 // the shell particles by mass-weighted impulses along the edges (G^T lambda, Newton on the
 // edge length errors) until every edge is within `tol` of its rest length, then removes every

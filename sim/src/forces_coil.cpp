@@ -41,6 +41,37 @@ SegEval CoilSegment(const CoilParams& cp, const CoilSeg& sg, double x, double xd
   return e;
 }
 
+SegStep CoilSegmentImplicit(const CoilParams& cp, const CoilSeg& sg, double x, double xdot,
+                            double xd0, double F, double h, uint8_t* mode, bool freeze) {
+  const double Fp = cp.active_in_dashpot ? 0.0 : F, Fd = cp.active_in_dashpot ? F : 0.0;
+  const double km = MemoryStiffness(cp, F);
+  const double f_lock = cp.k * (x - xd0 - sg.xv0) + cp.b * xdot;
+  const double g = f_lock - Fd + km * (sg.xd0 - xd0);
+  SegStep r;
+  r.xd1 = xd0;
+  if (freeze && mode != nullptr) {
+    r.free = *mode != 0;
+  } else {
+    r.free = Slides(cp, sg, x, g, F);
+    if (mode != nullptr) *mode = r.free;
+  }
+  const double den = cp.b + cp.c + h * (cp.k + km);
+  if (r.free) {
+    r.xd1 = xd0 + h * g / den;
+    if (cp.stop_lo && r.xd1 < 0.0) r.xd1 = 0.0, r.free = false;
+    if (cp.stop_hi && r.xd1 > sg.xd0) r.xd1 = sg.xd0, r.free = false;
+  }
+  if (r.free) {
+    r.dTdx = cp.k * (cp.c + h * km) / den;
+    r.dTdv = cp.b * (cp.c + h * km) / den;
+  } else {
+    r.dTdx = cp.k;
+    r.dTdv = cp.b;
+  }
+  r.tension = cp.k * (x - r.xd1 - sg.xv0) + cp.b * (xdot - (r.xd1 - xd0) / h) + Fp;
+  return r;
+}
+
 void CoilForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
                 ForceOut& out) {
   Vec& f = *out.f;
@@ -61,35 +92,11 @@ void CoilForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, const
       if (out.xd_rate) (*out.xd_rate)[s] = ev.xd_rate;
       dTdx = dTdv = 0.0;
     } else {
-      // Implicit: the end-of-step dashpot length is solved with the segment (backward Euler
-      // on c*dx_d/dt = k(x - x_d - x_v0) + b(dx/dt - dx_d/dt)), so it enters the Jacobian.
-      const double Fp = cp.active_in_dashpot ? 0.0 : Fa, Fd = cp.active_in_dashpot ? Fa : 0.0;
-      double xd0 = xd[s];
-      const double km = MemoryStiffness(cp, Fa);
-      double f_lock = cp.k * (x - xd0 - sg.xv0) + cp.b * xdot;
-      double g = f_lock - Fd + km * (sg.xd0 - xd0);
-      double xd1 = xd0;
-      bool free;
-      if (out.freeze && out.seg_mode) {
-        free = (*out.seg_mode)[s] != 0;
-      } else {
-        free = Slides(cp, sg, x, g, Fa);
-        if (out.seg_mode) (*out.seg_mode)[s] = free;
-      }
-      const double den = cp.b + cp.c + h * (cp.k + km);
-      if (free) {
-        xd1 = xd0 + h * g / den;
-        if (cp.stop_lo && xd1 < 0.0) xd1 = 0.0, free = false;
-        if (cp.stop_hi && xd1 > sg.xd0) xd1 = sg.xd0, free = false;
-      }
-      if (free) {
-        dTdx = cp.k * (cp.c + h * km) / den;
-        dTdv = cp.b * (cp.c + h * km) / den;
-      } else {
-        dTdx = cp.k;
-        dTdv = cp.b;
-      }
-      T = cp.k * (x - xd1 - sg.xv0) + cp.b * (xdot - (xd1 - xd0) / h) + Fp;
+      uint8_t* mode = out.seg_mode ? &(*out.seg_mode)[s] : nullptr;
+      const SegStep st = CoilSegmentImplicit(cp, sg, x, xdot, xd[s], Fa, h, mode, out.freeze);
+      T = st.tension, dTdx = st.dTdx, dTdv = st.dTdv;
+      const double xd1 = st.xd1, xd0 = xd[s];
+      const bool free = st.free;
       (*out.xd_new)[s] = xd1;
       out.modes = out.modes * 31u + static_cast<uint64_t>(free ? 1 : (xd1 == xd0 ? 2 : 3));
       if (out.jac) {

@@ -22,17 +22,6 @@ inline void AddPair(const SphereModel& m, std::vector<double>& jac, int a, int b
   AddBlock(m, jac, b, a, -c);
 }
 
-// Eq. (4) slide test and the cold coil's memory, exactly as the planar twin's forces_coil.cpp
-// (its helpers are file-local there; the segment law is the same, only the vectors are 3-D).
-bool Slides(const CoilParams& cp, const CoilSeg& sg, double x, double f_net, double F) {
-  if (f_net <= 0.0) return true;
-  if (F <= 0.0 && cp.cold != ColdMode::kHold) return true;
-  return cp.slider * x <= f_net * sg.xv0;
-}
-inline double MemoryStiffness(const CoilParams& cp, double F) {
-  return F <= 0.0 && cp.cold == ColdMode::kRecover ? cp.k_memory : 0.0;
-}
-
 void RingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut& out) {
   Vec& f = *out.f;
   const double h = out.h;
@@ -96,36 +85,12 @@ void CoilForces3(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd
       f.segment<3>(3 * sg.j) -= T * e;
       continue;
     }
-    // Backward Euler on c dx_d/dt = k (x - x_d - x_v0) + b (dx/dt - dx_d/dt) - F_d, solved
-    // per segment so the dashpot enters the Jacobian (as the planar twin's implicit step).
-    const double Fp = cp.active_in_dashpot ? 0.0 : Fa, Fd = cp.active_in_dashpot ? Fa : 0.0;
-    const double xd0 = xd[s];
-    const double km = MemoryStiffness(cp, Fa);
-    const double f_lock = cp.k * (x - xd0 - sg.xv0) + cp.b * xdot;
-    const double gnet = f_lock - Fd + km * (sg.xd0 - xd0);
-    double xd1 = xd0;
-    bool free;
-    if (out.freeze && out.seg_mode) {
-      free = (*out.seg_mode)[s] != 0;
-    } else {
-      free = Slides(cp, sg, x, gnet, Fa);
-      if (out.seg_mode) (*out.seg_mode)[s] = free;
-    }
-    const double den = cp.b + cp.c + h * (cp.k + km);
-    if (free) {
-      xd1 = xd0 + h * gnet / den;
-      if (cp.stop_lo && xd1 < 0.0) xd1 = 0.0, free = false;
-      if (cp.stop_hi && xd1 > sg.xd0) xd1 = sg.xd0, free = false;
-    }
-    double dTdx, dTdv;
-    if (free) {
-      dTdx = cp.k * (cp.c + h * km) / den;
-      dTdv = cp.b * (cp.c + h * km) / den;
-    } else {
-      dTdx = cp.k;
-      dTdv = cp.b;
-    }
-    double T = cp.k * (x - xd1 - sg.xv0) + cp.b * (xdot - (xd1 - xd0) / h) + Fp;
+    // The planar twin's implicit segment step (forces_coil.cpp): the law is one-dimensional.
+    uint8_t* mode = out.seg_mode ? &(*out.seg_mode)[s] : nullptr;
+    const SegStep st = CoilSegmentImplicit(cp, sg, x, xdot, xd[s], Fa, h, mode, out.freeze);
+    double T = st.tension, dTdx = st.dTdx, dTdv = st.dTdv;
+    const double xd1 = st.xd1, xd0 = xd[s];
+    const bool free = st.free;
     // A slack coil (coils.slack): a thin 45 mm helix buckles instead of pushing, so a segment
     // under compression carries nothing (a chain of pushing segments buckles sideways without
     // limit: the jump square's chains did, at 20 m/s).
