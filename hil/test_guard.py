@@ -214,12 +214,14 @@ def test_a_coil_kept_on_across_a_pattern_replacement_faults_on_time(target):
             if st["step"] == 0 and st["period"] % (length + 1) > 150:
                 break
         link.run("B")
+        # Until the fault, or until B has run to its end: the reference needs the whole
+        # stretch (on a loaded host a fault may come after a status poll that looked done).
         evs = su.wait_for(
             link,
             lambda evs: (
                 su.kind(evs, pr.EV_FAULT)
                 or len(su.run_started(evs)) > 1
-                and link.status()["period"] > 2 * length
+                and link.status()["state"] == "idle"
             ),
         )
         want = su.reference_of(table, evs)
