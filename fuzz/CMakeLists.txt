@@ -29,7 +29,7 @@ set_source_files_properties(${SMA_ROOT}/firmware/core/table.c PROPERTIES COMPILE
     "$<$<STREQUAL:$<TARGET_PROPERTY:NAME>,sma_core_fuzz_fw>:-fno-sanitize-coverage=trace-cmp>")
 
 add_library(smatwin_scene_fuzz STATIC ${SMA_ROOT}/sim/src/toml.cpp
-            ${SMA_ROOT}/sim/src/scene_parse.cpp)
+            ${SMA_ROOT}/sim/src/scene_reader.cpp ${SMA_ROOT}/sim/src/scene_parse.cpp)
 target_include_directories(smatwin_scene_fuzz PUBLIC ${SMA_ROOT}/sim/src)
 target_compile_options(smatwin_scene_fuzz PRIVATE ${SMA_FUZZ_FLAGS})
 

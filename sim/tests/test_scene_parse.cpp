@@ -54,7 +54,9 @@ void test_errors_name_file_line_and_key() {
   e = ErrorOf(std::string(kMin) + "[shell]\nk_bnd = \"1 N*m/rad\"\n");
   assert(e == "scene.toml:5: shell.k_bnd: unknown key");
   e = ErrorOf(std::string(kMin) + "[shel]\n");
-  assert(e == "scene.toml: unknown table [shel]");
+  assert(e ==
+         "scene.toml: unknown table [shel] (this scene has scene, shell, coils, terrain, drive, "
+         "options, init)");
   e = ErrorOf(std::string(kMin) + "[coils]\nchord = \"maybe\"\n");
   assert(e.find("coils.chord: expected") != std::string::npos);
   e = ErrorOf("[drive]\ntable = \"t.bin\"\n");

@@ -67,7 +67,7 @@ void test_bad_keys_refused() {
   Refused("[options]\nintegrator = \"rk4\"\n", "options.integrator: the sphere integrates");
   Refused("[options]\nfidelity = \"lumped\"\n", "options.fidelity");
   Refused("[shell]\nparticles = 32\n", "unknown table [shell]");
-  Refused("[coils]\nf_max = \"600 mN/s\"\n", "coils.f_max: expected \"600 mN\"");
+  Refused("[coils]\nf_max = \"600 mN/s\"\n", "coils.f_max: expected \"150 mN\"");
   std::string e;
   try {
     ParseSphereScene(std::string(kBase), "bad.toml", {"robot.start_octant = \"S121\""});

@@ -2,160 +2,13 @@
 #include "sphere/sphere_scene.hpp"
 
 #include <cmath>
-#include <cstdlib>
-#include <fstream>
-#include <set>
-#include <sstream>
 #include <stdexcept>
 
+#include "scene_reader.hpp"
 #include "toml.hpp"
 
 namespace smatwin {
 namespace sphere {
-namespace {
-
-// Units the planar reader does not know (material constants), same "number unit" form.
-double ParseMaterial(const std::string& text, const std::string& dim, bool* ok) {
-  struct U {
-    const char* dim;
-    const char* name;
-    double scale;
-  };
-  static const U kU[] = {{"pressure", "Pa", 1.0},
-                         {"pressure", "MPa", 1e6},
-                         {"pressure", "GPa", 1e9},
-                         {"density", "kg/m^3", 1.0},
-                         {"density", "g/cm^3", 1e3}};
-  *ok = false;
-  const char* s = text.c_str();
-  char* end = nullptr;
-  double x = std::strtod(s, &end);
-  if (end == s || !std::isfinite(x) || *end != ' ') return 0.0;
-  std::string unit(end + 1);
-  for (const U& u : kU)
-    if (dim == u.dim && unit == u.name) return *ok = true, x * u.scale;
-  return 0.0;
-}
-
-const char* Example(const std::string& dim) {
-  if (dim == "length") return "\"45 mm\"";
-  if (dim == "time") return "a duration like \"1 ms\"";
-  if (dim == "mass") return "\"0.05 g\"";
-  if (dim == "force") return "\"600 mN\"";
-  if (dim == "force_rate") return "\"600 mN/s\"";
-  if (dim == "stiffness") return "\"50 N/m\"";
-  if (dim == "damping") return "\"0.1 N*s/m\"";
-  if (dim == "bend_damping") return "\"1e-6 N*m*s/rad\"";
-  if (dim == "angle") return "\"10 deg\"";
-  if (dim == "accel") return "\"9.81 m/s^2\"";
-  if (dim == "velocity") return "\"20 m/s\"";
-  if (dim == "rate") return "\"20 1/s\"";
-  if (dim == "pressure") return "\"200 GPa\"";
-  if (dim == "density") return "\"7850 kg/m^3\"";
-  return "a quantity";
-}
-
-class Reader {
- public:
-  explicit Reader(const TomlDoc& doc) : doc_(doc) {}
-
-  [[noreturn]] void Fail(const std::string& key, const std::string& msg) const {
-    auto it = doc_.values.find(key);
-    int line = it == doc_.values.end() ? 0 : it->second.line;
-    throw std::runtime_error(doc_.file + ":" + std::to_string(line) + ": " + key + ": " + msg);
-  }
-  const TomlValue* Get(const std::string& key) {
-    auto it = doc_.values.find(key);
-    if (it == doc_.values.end()) return nullptr;
-    used_.insert(key);
-    return &it->second;
-  }
-  void Quantity(const std::string& key, const std::string& dim, double* out, double lo = -1e300,
-                double hi = 1e300) {
-    const TomlValue* v = Get(key);
-    if (!v) return;
-    std::string expect = std::string("expected ") + Example(dim);
-    if (v->kind != TomlValue::Kind::kString) Fail(key, expect);
-    bool ok = false;
-    double x = dim == "pressure" || dim == "density" ? ParseMaterial(v->str, dim, &ok)
-                                                     : ParseQuantity(v->str, dim, &ok);
-    if (!ok) Fail(key, expect + ", got \"" + v->str + "\"");
-    if (!(x >= lo && x <= hi)) Fail(key, "value \"" + v->str + "\" is out of range");
-    *out = x;
-  }
-  void Number(const std::string& key, double* out, double lo, double hi) {
-    const TomlValue* v = Get(key);
-    if (!v) return;
-    if (v->kind != TomlValue::Kind::kNumber) Fail(key, "expected a plain number");
-    if (!(v->num >= lo && v->num <= hi))
-      Fail(key, "value " + std::to_string(v->num) + " is out of range [" + std::to_string(lo) +
-                    ", " + std::to_string(hi) + "]");
-    *out = v->num;
-  }
-  void Integer(const std::string& key, int* out, int lo, int hi) {
-    const TomlValue* v = Get(key);
-    if (!v) return;
-    if (v->kind != TomlValue::Kind::kNumber || !v->is_integer) Fail(key, "expected an integer");
-    if (v->num < lo || v->num > hi)
-      Fail(key, "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
-    *out = static_cast<int>(v->num);
-  }
-  void Bool(const std::string& key, bool* out) {
-    const TomlValue* v = Get(key);
-    if (!v) return;
-    if (v->kind != TomlValue::Kind::kBool) Fail(key, "expected true or false");
-    *out = v->boolean;
-  }
-  bool String(const std::string& key, std::string* out) {
-    const TomlValue* v = Get(key);
-    if (!v) return false;
-    if (v->kind != TomlValue::Kind::kString) Fail(key, "expected a string");
-    *out = v->str;
-    return true;
-  }
-  void CheckAllUsed() const {
-    static const std::set<std::string> kTables = {"scene",   "robot", "rings",  "coils",
-                                                  "terrain", "drive", "options"};
-    for (const auto& t : doc_.tables)
-      if (!kTables.count(t))
-        throw std::runtime_error(doc_.file + ": unknown table [" + t +
-                                 "] (a sphere scene has scene, robot, rings, coils, terrain, "
-                                 "drive, options)");
-    for (const auto& kv : doc_.values)
-      if (!used_.count(kv.first)) Fail(kv.first, "unknown key");
-  }
-
- private:
-  const TomlDoc& doc_;
-  std::set<std::string> used_;
-};
-
-TomlDoc ReadDoc(const std::string& text, const std::string& path,
-                const std::vector<std::string>& overrides) {
-  TomlDoc doc = ParseToml(text, path);
-  for (const std::string& o : overrides) {
-    TomlDoc od = ParseToml(o + "\n", "--set " + o);
-    for (auto& kv : od.values) {
-      std::string table = kv.first.substr(0, kv.first.find('.'));
-      bool known = false;
-      for (const auto& t : doc.tables) known = known || t == table;
-      if (!known) doc.tables.push_back(table);
-      doc.values[kv.first] = kv.second;
-    }
-  }
-  return doc;
-}
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open scene file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-}  // namespace
-
 bool ParseOctant(const std::string& s, int out[3]) {
   if (s.size() < 4 || s[0] != 'S') return false;
   size_t k = 1;
@@ -176,7 +29,7 @@ std::string OctantName(const int o[3]) {
 }
 
 bool IsSphereSceneFile(const std::string& path, const std::vector<std::string>& overrides) {
-  TomlDoc doc = ReadDoc(ReadFile(path), path, overrides);
+  TomlDoc doc = ReadSceneDoc(ReadSceneFile(path), path, overrides);
   auto it = doc.values.find("robot.kind");
   return it != doc.values.end() && it->second.kind == TomlValue::Kind::kString &&
          it->second.str == "sphere";
@@ -184,8 +37,8 @@ bool IsSphereSceneFile(const std::string& path, const std::vector<std::string>& 
 
 SphereScene ParseSphereScene(const std::string& text, const std::string& path,
                              const std::vector<std::string>& overrides) {
-  TomlDoc doc = ReadDoc(text, path, overrides);
-  Reader r(doc);
+  TomlDoc doc = ReadSceneDoc(text, path, overrides);
+  SceneReader r(doc, {"scene", "robot", "rings", "coils", "terrain", "drive", "options"});
   SphereScene sc;
   sc.path = path;
   r.String("scene.name", &sc.name);
@@ -348,7 +201,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
 }
 
 SphereScene LoadSphereScene(const std::string& path, const std::vector<std::string>& overrides) {
-  return ParseSphereScene(ReadFile(path), path, overrides);
+  return ParseSphereScene(ReadSceneFile(path), path, overrides);
 }
 
 }  // namespace sphere
