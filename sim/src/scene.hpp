@@ -137,8 +137,13 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
 // Overrides are TOML lines "table.key = value" applied on top of the file (replacing keys).
 SceneDef LoadScene(const std::string& path, const std::vector<std::string>& overrides);
 
-// "1 ms" -> seconds and friends. `dim` is one of the names in units.cpp; throws with a
-// message naming the expected form.
+// The coil law's keys ([coils] segments, masses, k, b, c, k_memory, slider_limit, stops,
+// cold, active, d_on, d_off, f_max), read onto *co; shared by the planar and the sphere scenes.
+class SceneReader;
+void ReadCoilLaw(SceneReader& r, CoilDef* co);
+
+// "1 ms" -> seconds and friends (scene_reader.cpp). `dim` is one of the dimensions there;
+// *ok says whether text was a finite number, one space and a unit of that dimension.
 double ParseQuantity(const std::string& text, const std::string& dim, bool* ok);
 
 const char* IntegratorName(Integrator i);

@@ -49,25 +49,8 @@ bool ParseStretch(const std::string& s, StretchMode* out) {
   return false;
 }
 
-SceneDef ParseScene(const std::string& text, const std::string& path,
-                    const std::vector<std::string>& overrides) {
-  TomlDoc doc = ReadSceneDoc(text, path, overrides);
-  SceneReader r(doc, {"scene", "shell", "coils", "terrain", "drive", "options", "init"});
-  SceneDef sc;
-  sc.path = path;
-  r.String("scene.name", &sc.name);
-
-  ShellDef& sh = sc.shell;
-  r.Integer("shell.particles", &sh.particles, 8, 256);
-  if (sh.particles % 8 != 0) r.Fail("shell.particles", "must be a multiple of 8 (coil pitch)");
-  r.Quantity("shell.radius", "length", &sh.radius, 1e-3, 1.0);
-  r.Quantity("shell.mass", "mass", &sh.mass, 1e-6, 1.0);
-  r.Quantity("shell.k_stretch", "stiffness", &sh.k_stretch, 0.0, 1e10);  // steel: EA/l ~ 2e7
-  r.Quantity("shell.b_stretch", "damping", &sh.b_stretch, 0.0, 1e4);
-  r.Quantity("shell.k_bend", "bend", &sh.k_bend, 0.0, 10.0);
-  r.Quantity("shell.b_bend", "bend_damping", &sh.b_bend, 0.0, 10.0);
-
-  CoilDef& co = sc.coils;
+void ReadCoilLaw(SceneReader& r, CoilDef* def) {
+  CoilDef& co = *def;
   r.Integer("coils.segments", &co.segments, 1, 8);
   r.Quantity("coils.inner_mass", "mass", &co.inner_mass, 1e-7, 1.0);
   r.Quantity("coils.centre_mass", "mass", &co.centre_mass, 1e-7, 1.0);
@@ -101,6 +84,28 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.Quantity("coils.d_on", "force_rate", &co.d_on, 0.0, 1e3);
   r.Quantity("coils.d_off", "force_rate", &co.d_off, 0.0, 1e3);
   r.Quantity("coils.f_max", "force", &co.f_max, 0.0, 1e3);
+}
+
+SceneDef ParseScene(const std::string& text, const std::string& path,
+                    const std::vector<std::string>& overrides) {
+  TomlDoc doc = ReadSceneDoc(text, path, overrides);
+  SceneReader r(doc, {"scene", "shell", "coils", "terrain", "drive", "options", "init"});
+  SceneDef sc;
+  sc.path = path;
+  r.String("scene.name", &sc.name);
+
+  ShellDef& sh = sc.shell;
+  r.Integer("shell.particles", &sh.particles, 8, 256);
+  if (sh.particles % 8 != 0) r.Fail("shell.particles", "must be a multiple of 8 (coil pitch)");
+  r.Quantity("shell.radius", "length", &sh.radius, 1e-3, 1.0);
+  r.Quantity("shell.mass", "mass", &sh.mass, 1e-6, 1.0);
+  r.Quantity("shell.k_stretch", "stiffness", &sh.k_stretch, 0.0, 1e10);  // steel: EA/l ~ 2e7
+  r.Quantity("shell.b_stretch", "damping", &sh.b_stretch, 0.0, 1e4);
+  r.Quantity("shell.k_bend", "bend", &sh.k_bend, 0.0, 10.0);
+  r.Quantity("shell.b_bend", "bend_damping", &sh.b_bend, 0.0, 10.0);
+
+  CoilDef& co = sc.coils;
+  ReadCoilLaw(r, &co);
   if (r.String("coils.labels", &co.labels)) {
     if (co.labels.size() != 8) r.Fail("coils.labels", "expected 8 labels, e.g. \"ABCDEFGH\"");
   }

@@ -96,40 +96,9 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   co.slider_limit *= 4.0;
   co.inner_mass = 0.086e-3 / 3.0;  // 2/3 of the wire on the 2 inner particles
   co.centre_mass = 0.628e-3;       // hub 0.1 g + 18 crimps + 18 coil ends
-  r.Integer("coils.segments", &co.segments, 1, 8);
-  r.Quantity("coils.inner_mass", "mass", &co.inner_mass, 1e-7, 1.0);
-  r.Quantity("coils.centre_mass", "mass", &co.centre_mass, 1e-7, 1.0);
+  ReadCoilLaw(r, &co);             // the law and its keys are the planar ring's (scene_parse.cpp)
   r.Quantity("coils.end_mass", "mass", &sc.end_mass, 0.0, 1.0);
-  r.Quantity("coils.k", "stiffness", &co.k, 1e-6, 1e7);
-  r.Quantity("coils.b", "damping", &co.b, 0.0, 1e4);
-  r.Quantity("coils.c", "damping", &co.c, 1e-6, 1e6);
-  r.Quantity("coils.k_memory", "stiffness", &co.k_memory, 0.0, 1e7);
-  r.Quantity("coils.slider_limit", "force", &co.slider_limit, 0.0, 1e6);
-  r.Number("coils.max_contraction", &co.max_contraction, 0.0, 0.95);
-  r.Bool("coils.contraction_stop", &co.contraction_stop);
-  r.Bool("coils.extension_stop", &co.extension_stop);
   r.Bool("coils.slack", &sc.coil_slack);
-  if (r.String("coils.cold", &s)) {
-    if (s == "free")
-      co.cold = ColdMode::kFree;
-    else if (s == "hold")
-      co.cold = ColdMode::kHold;
-    else if (s == "recover")
-      co.cold = ColdMode::kRecover;
-    else
-      r.Fail("coils.cold", "expected \"recover\", \"free\" or \"hold\", got \"" + s + "\"");
-  }
-  if (r.String("coils.active", &s)) {
-    if (s == "parallel")
-      co.active = ActiveForce::kParallel;
-    else if (s == "dashpot")
-      co.active = ActiveForce::kDashpot;
-    else
-      r.Fail("coils.active", "expected \"parallel\" or \"dashpot\", got \"" + s + "\"");
-  }
-  r.Quantity("coils.d_on", "force_rate", &co.d_on, 0.0, 1e3);
-  r.Quantity("coils.d_off", "force_rate", &co.d_off, 0.0, 1e3);
-  r.Quantity("coils.f_max", "force", &co.f_max, 0.0, 1e3);
 
   TerrainDef& te = sc.terrain;
   if (r.String("terrain.kind", &s)) {
