@@ -20,13 +20,22 @@ target_compile_options(sma_core_fuzz PRIVATE ${SMA_FUZZ_FLAGS} -Wall -Wextra -We
 set_source_files_properties(${SMA_ROOT}/firmware/core/limits.c ${SMA_ROOT}/firmware/core/player.c
                             PROPERTIES COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp")
 
-# The firmware target validates its (few, fixed) tables at every upload and reboot: there the
-# table code's compare hints are pure cost, so it links a copy of the core without them.
+# The firmware target validates its (few, fixed) tables at every upload and reboot and runs
+# thousands of ticks per input: there the compare hints of the table code and of the per-tick
+# state machines (firmware.c's tick, guard, fault, telemetry) are pure cost (they compare the
+# evolving state and the clock, not input bytes; 60 % of the time went to
+# __sanitizer_cov_trace_*cmp*), so it links a copy of the core without them. The frame decoder
+# (proto.c), the dispatcher (cmd.c) and the store keep theirs: there the input is compared.
 add_library(sma_core_fuzz_fw STATIC ${SMA_CORE_SOURCES})
 target_include_directories(sma_core_fuzz_fw PUBLIC ${SMA_CORE_INCLUDE})
 target_compile_options(sma_core_fuzz_fw PRIVATE ${SMA_FUZZ_FLAGS} -Wall -Wextra -Werror)
-set_source_files_properties(${SMA_ROOT}/firmware/core/table.c PROPERTIES COMPILE_OPTIONS
-    "$<$<STREQUAL:$<TARGET_PROPERTY:NAME>,sma_core_fuzz_fw>:-fno-sanitize-coverage=trace-cmp>")
+foreach(f table firmware guard fault telemetry)
+  set_source_files_properties(${SMA_ROOT}/firmware/core/${f}.c PROPERTIES COMPILE_OPTIONS
+      "$<$<STREQUAL:$<TARGET_PROPERTY:NAME>,sma_core_fuzz_fw>:-fno-sanitize-coverage=trace-cmp>")
+endforeach()
+# A CRC's loop compares only its counter, in every target.
+set_source_files_properties(${SMA_ROOT}/firmware/core/crc32.c PROPERTIES COMPILE_OPTIONS
+                            "-fno-sanitize-coverage=trace-cmp")
 
 add_library(smatwin_scene_fuzz STATIC ${SMA_ROOT}/sim/src/toml.cpp
             ${SMA_ROOT}/sim/src/scene_reader.cpp ${SMA_ROOT}/sim/src/scene_parse.cpp)
@@ -51,6 +60,10 @@ foreach(t ${SMA_FUZZ_TARGETS})
   endif()
   # -Wno-unused-function: the in-memory hal and host are headers of static helpers.
   target_compile_options(fuzz_${t} PRIVATE ${SMA_FUZZ_FLAGS} -Wall -Wextra -Werror -Wno-unused-function)
+  # The firmware harness's own compares are on its model of the limits, not on the input.
+  if(t STREQUAL "firmware")
+    target_compile_options(fuzz_${t} PRIVATE -fno-sanitize-coverage=trace-cmp)
+  endif()
   target_link_options(fuzz_${t} PRIVATE ${SMA_FUZZ_LINK})
   target_compile_definitions(fuzz_${t} PRIVATE SMA_VECTORS_DIR="${SMA_VECTORS}")
   add_dependencies(fuzzers fuzz_${t})
