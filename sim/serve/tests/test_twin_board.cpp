@@ -11,6 +11,7 @@
 #include <iterator>
 
 #include "edges.hpp"
+#include "board_host.hpp"
 #include "table_writer.hpp"
 
 extern "C" {
@@ -18,85 +19,9 @@ extern "C" {
 }
 
 using namespace smatwin;
+using namespace smatwin::testing;
 
 namespace {
-
-struct Frame {
-  uint8_t type, seq;
-  std::vector<uint8_t> payload;
-};
-
-// The host side of the link, on the board's rings.
-struct Host {
-  TwinBoard& b;
-  uint8_t seq = 40;
-  std::vector<uint8_t> in;
-  std::vector<Frame> other;  // telemetry and motion frames received meanwhile
-
-  void Send(uint8_t type, const std::vector<uint8_t>& payload) {
-    std::vector<uint8_t> f(SMA_FRAME_HDR + payload.size() + SMA_FRAME_CRC);
-    f[0] = type;
-    f[1] = seq;
-    f[2] = 0;
-    std::copy(payload.begin(), payload.end(), f.begin() + SMA_FRAME_HDR);
-    std::vector<uint8_t> wire(SMA_COBS_MAX(f.size()) + 1);
-    size_t n = sma_frame_build(f.data(), payload.size(), wire.data(), wire.size());
-    b.Receive(wire.data(), n);
-  }
-  // Frames out of the board's TX so far.
-  std::vector<Frame> Drain() {
-    in.insert(in.end(), b.TxData(), b.TxData() + b.TxUsed());
-    b.TxConsume(b.TxUsed());
-    std::vector<Frame> out;
-    for (;;) {
-      auto z = std::find(in.begin(), in.end(), 0);
-      if (z == in.end()) break;
-      std::vector<uint8_t> chunk(in.begin(), z);
-      in.erase(in.begin(), z + 1);
-      int n = sma_cobs_decode(chunk.data(), chunk.size());
-      assert(n >= 7);
-      out.push_back(
-          {chunk[0], chunk[1], std::vector<uint8_t>(chunk.begin() + 3, chunk.begin() + n - 4)});
-    }
-    return out;
-  }
-  // One command and its reply (the board's main loop runs; time only with `tick`).
-  Frame Call(uint8_t type, const std::vector<uint8_t>& payload = {}) {
-    Send(type, payload);
-    for (int i = 0; i < 100; ++i) {
-      b.Poll();
-      for (Frame& f : Drain()) {
-        if (f.type == (type | 0x80) && f.seq == seq) {
-          ++seq;
-          return f;
-        }
-        other.push_back(f);
-      }
-    }
-    assert(false && "no reply");
-    return {};
-  }
-};
-
-std::vector<uint8_t> U32(uint32_t v) {
-  return {static_cast<uint8_t>(v), static_cast<uint8_t>(v >> 8), static_cast<uint8_t>(v >> 16),
-          static_cast<uint8_t>(v >> 24)};
-}
-
-void Upload(Host& h, const std::vector<uint8_t>& t) {
-  uint32_t crc;
-  std::memcpy(&crc, t.data() + t.size() - 4, 4);
-  std::vector<uint8_t> p = U32(static_cast<uint32_t>(t.size()));
-  std::vector<uint8_t> c = U32(crc);
-  p.insert(p.end(), c.begin(), c.end());
-  assert(h.Call(SMA_MSG_UPLOAD_BEGIN, p).payload[0] == 0);
-  for (size_t off = 0; off < t.size(); off += 256) {
-    std::vector<uint8_t> q = U32(static_cast<uint32_t>(off));
-    q.insert(q.end(), t.begin() + off, t.begin() + std::min(t.size(), off + 256));
-    assert(h.Call(SMA_MSG_UPLOAD_BLOCK, q).payload[0] == 0);
-  }
-  assert(h.Call(SMA_MSG_UPLOAD_END).payload[0] == 0);
-}
 
 uint32_t crc_of(const std::vector<uint8_t>& t) {
   uint32_t c;
