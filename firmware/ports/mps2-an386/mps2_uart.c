@@ -3,48 +3,31 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "cm_uart_ring.h"
 #include "cortexm.h"
 #include "hal_uart.h"
 #include "mps2_port.h"
 #include "mps2_regs.h"
 
-/* Powers of two so that free-running indices wrap cleanly. */
-#define RX_RING 1024u
-#define TX_RING 2048u
-
-static uint8_t rx_buf[RX_RING];
-static volatile uint32_t rx_head; /* written by the RX interrupt */
-static volatile uint32_t rx_tail; /* written by the main loop */
-static volatile uint32_t rx_dropped;
-
-static uint8_t tx_buf[TX_RING];
-static volatile uint32_t tx_head; /* written by the main loop */
-static volatile uint32_t tx_tail; /* written by the TX interrupt */
+static cm_uart_rings ring;
 
 /* Move every waiting byte into the ring (RX interrupt, or with it masked). */
 static void rx_pull(void) {
   uint32_t state = UART_STATE(MPS2_UART0);
   if (state & UART_STATE_RXOVR) {
     UART_STATE(MPS2_UART0) = UART_STATE_RXOVR; /* write 1 to clear */
-    rx_dropped++;
+    ring.rx_dropped++;
   }
   while (UART_STATE(MPS2_UART0) & UART_STATE_RXFULL) {
-    uint8_t b = (uint8_t)UART_DATA(MPS2_UART0);
-    uint32_t h = rx_head;
-    if (h - rx_tail < RX_RING) {
-      rx_buf[h & (RX_RING - 1u)] = b;
-      rx_head = h + 1u;
-    } else {
-      rx_dropped++; /* never overwrite: the oldest bytes are the ones the core waits for */
-    }
+    cm_ring_rx_put(&ring, (uint8_t)UART_DATA(MPS2_UART0));
   }
 }
 
 /* Feed the transmitter while it has room (TX interrupt, or with it masked). */
 static void tx_push(void) {
-  while (tx_tail != tx_head && !(UART_STATE(MPS2_UART0) & UART_STATE_TXFULL)) {
-    UART_DATA(MPS2_UART0) = tx_buf[tx_tail & (TX_RING - 1u)];
-    tx_tail = tx_tail + 1u;
+  uint8_t b;
+  while (!(UART_STATE(MPS2_UART0) & UART_STATE_TXFULL) && cm_ring_tx_get(&ring, &b)) {
+    UART_DATA(MPS2_UART0) = b;
   }
 }
 
@@ -77,20 +60,10 @@ void mps2_uart_init(uint32_t baud) {
   cm_irq_restore(s);
 }
 
-size_t hal_uart_read(uint8_t *buf, size_t cap) {
-  size_t n = 0;
-  uint32_t t = rx_tail;
-  const uint32_t h = rx_head;
-  while (n < cap && t != h) buf[n++] = rx_buf[t++ & (RX_RING - 1u)];
-  rx_tail = t;
-  return n;
-}
+size_t hal_uart_read(uint8_t *buf, size_t cap) { return cm_ring_read(&ring, buf, cap); }
 
 size_t hal_uart_write(const uint8_t *data, size_t len) {
-  size_t n = 0;
-  uint32_t h = tx_head;
-  while (n < len && h - tx_tail < TX_RING) tx_buf[h++ & (TX_RING - 1u)] = data[n++];
-  tx_head = h;
+  const size_t n = cm_ring_write(&ring, data, len);
   /* The TX interrupt only follows a transmitted byte: start an idle transmitter here. */
   uint32_t s = cm_irq_save();
   tx_push();
@@ -98,8 +71,8 @@ size_t hal_uart_write(const uint8_t *data, size_t len) {
   return n;
 }
 
-size_t hal_uart_tx_free(void) { return TX_RING - (tx_head - tx_tail); }
+size_t hal_uart_tx_free(void) { return cm_ring_tx_free(&ring); }
 
-size_t hal_uart_rx_capacity(void) { return RX_RING; }
+size_t hal_uart_rx_capacity(void) { return CM_RX_RING; }
 
-uint32_t hal_uart_rx_dropped(void) { return rx_dropped; }
+uint32_t hal_uart_rx_dropped(void) { return ring.rx_dropped; }

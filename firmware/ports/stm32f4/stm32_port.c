@@ -4,6 +4,7 @@
 #include <stdint.h>
 
 #include "cm_startup.h"
+#include "cm_uart_ring.h"
 #include "cortexm.h"
 #include "hal_clock.h"
 #include "hal_flash.h"
@@ -279,32 +280,19 @@ static void tick_init(uint16_t tick_us) {
 
 /* ---------------------------------------------------------------- USART1 */
 
-#define RX_RING 1024u
-#define TX_RING 2048u
-static uint8_t rx_buf[RX_RING];
-static volatile uint32_t rx_head, rx_tail, rx_dropped;
-static uint8_t tx_buf[TX_RING];
-static volatile uint32_t tx_head, tx_tail;
+static cm_uart_rings ring;
 
 void USART1_IRQHandler(void) {
   const uint32_t sr = USART_SR(USART1_BASE);
   if (sr & (USART_SR_RXNE | USART_SR_ORE | USART_SR_FE | USART_SR_NF)) {
     const uint8_t b = (uint8_t)USART_DR(USART1_BASE); /* SR then DR read clears the flags */
-    if (sr & USART_SR_ORE) rx_dropped++;
-    if (sr & USART_SR_RXNE) {
-      const uint32_t h = rx_head;
-      if (h - rx_tail < RX_RING) {
-        rx_buf[h & (RX_RING - 1u)] = b;
-        rx_head = h + 1u;
-      } else {
-        rx_dropped++;
-      }
-    }
+    if (sr & USART_SR_ORE) ring.rx_dropped++;
+    if (sr & USART_SR_RXNE) cm_ring_rx_put(&ring, b);
   }
   if ((USART_CR1(USART1_BASE) & USART_CR1_TXEIE) && (sr & USART_SR_TXE)) {
-    if (tx_tail != tx_head) {
-      USART_DR(USART1_BASE) = tx_buf[tx_tail & (TX_RING - 1u)];
-      tx_tail = tx_tail + 1u;
+    uint8_t t;
+    if (cm_ring_tx_get(&ring, &t)) {
+      USART_DR(USART1_BASE) = t;
     } else {
       USART_CR1(USART1_BASE) &= ~USART_CR1_TXEIE;
     }
@@ -329,20 +317,10 @@ static void uart_init(void) {
   cm_nvic_enable(IRQ_USART1);
 }
 
-size_t hal_uart_read(uint8_t *buf, size_t cap) {
-  size_t n = 0;
-  uint32_t t = rx_tail;
-  const uint32_t h = rx_head;
-  while (n < cap && t != h) buf[n++] = rx_buf[t++ & (RX_RING - 1u)];
-  rx_tail = t;
-  return n;
-}
+size_t hal_uart_read(uint8_t *buf, size_t cap) { return cm_ring_read(&ring, buf, cap); }
 
 size_t hal_uart_write(const uint8_t *data, size_t len) {
-  size_t n = 0;
-  uint32_t h = tx_head;
-  while (n < len && h - tx_tail < TX_RING) tx_buf[h++ & (TX_RING - 1u)] = data[n++];
-  tx_head = h;
+  const size_t n = cm_ring_write(&ring, data, len);
   if (n > 0u) {
     const uint32_t s = cm_irq_save(); /* CR1 is also changed by the interrupt */
     USART_CR1(USART1_BASE) |= USART_CR1_TXEIE;
@@ -351,9 +329,9 @@ size_t hal_uart_write(const uint8_t *data, size_t len) {
   return n;
 }
 
-size_t hal_uart_tx_free(void) { return TX_RING - (tx_head - tx_tail); }
-size_t hal_uart_rx_capacity(void) { return RX_RING; }
-uint32_t hal_uart_rx_dropped(void) { return rx_dropped; }
+size_t hal_uart_tx_free(void) { return cm_ring_tx_free(&ring); }
+size_t hal_uart_rx_capacity(void) { return CM_RX_RING; }
+uint32_t hal_uart_rx_dropped(void) { return ring.rx_dropped; }
 
 /* ---------------------------------------------------------------- flash slots */
 
