@@ -52,7 +52,9 @@ foreach(t ${SMA_FUZZ_TARGETS})
     add_executable(fuzz_${t} src/fuzz_${t}.c ${SMA_ROOT}/firmware/tests/support/test_support.c)
     target_include_directories(fuzz_${t} PRIVATE ${SMA_ROOT}/firmware/tests/support
                                ${SMA_ROOT}/firmware/tests)
-    if(t STREQUAL "firmware")
+    # The store's slot choice validates whole tables at every boot: the table code's compare
+    # hints are cost there too (its input compares are in store.c, which keeps them).
+    if(t STREQUAL "firmware" OR t STREQUAL "store")
       target_link_libraries(fuzz_${t} PRIVATE sma_core_fuzz_fw)
     else()
       target_link_libraries(fuzz_${t} PRIVATE sma_core_fuzz)
