@@ -13,7 +13,8 @@ target_compile_options(smatwin_core PRIVATE -O2)
 
 # The spherical robot (three steel rings, 22 coils) on the same drive and solver pieces.
 add_library(smatwin_sphere STATIC src/sphere/sphere_scene.cpp src/sphere/sphere_model.cpp
-  src/sphere/sphere_forces.cpp src/sphere/sphere_sim.cpp src/sphere/sphere_cli.cpp)
+  src/sphere/sphere_forces.cpp src/sphere/sphere_sim.cpp src/sphere/sphere_cli.cpp
+  src/sphere/sphere_selfcontact.cpp)
 target_link_libraries(smatwin_sphere PUBLIC smatwin_core)
 target_compile_options(smatwin_sphere PRIVATE -Wall -Wextra -Werror -Wshadow -O2)
 

@@ -51,19 +51,19 @@ void test_hinge_gradients() {
   std::uniform_real_distribution<double> u(-1, 1);
   const double R = 0.045;
   for (int trial = 0; trial < 20; ++trial) {
-    Vec3 x[5];
-    const double ph[5] = {-M_PI / 2, -M_PI / 16, 0, M_PI / 16, M_PI / 2};
-    for (int k = 0; k < 5; ++k)
+    Vec3 x[6];
+    const double ph[6] = {-M_PI / 2, -M_PI / 16, 0, M_PI / 16, M_PI / 2, M_PI};
+    for (int k = 0; k < 6; ++k)
       x[k] = R * Vec3(std::cos(ph[k]), std::sin(ph[k]), 0) + 4e-3 * Vec3(u(rng), u(rng), u(rng));
-    HingeEval he = EvalHinge(x[0], x[1], x[2], x[3], x[4], true);
+    HingeEval he = EvalHinge(x[0], x[1], x[2], x[3], x[4], x[5], true);
     const double eps = 1e-7;
-    for (int k = 0; k < 5; ++k)
+    for (int k = 0; k < 6; ++k)
       for (int c = 0; c < 3; ++c) {
-        Vec3 y[5] = {x[0], x[1], x[2], x[3], x[4]};
+        Vec3 y[6] = {x[0], x[1], x[2], x[3], x[4], x[5]};
         y[k][c] += eps;
-        HingeEval a = EvalHinge(y[0], y[1], y[2], y[3], y[4], false);
+        HingeEval a = EvalHinge(y[0], y[1], y[2], y[3], y[4], y[5], false);
         y[k][c] -= 2 * eps;
-        HingeEval b = EvalHinge(y[0], y[1], y[2], y[3], y[4], false);
+        HingeEval b = EvalHinge(y[0], y[1], y[2], y[3], y[4], y[5], false);
         const double dt = (a.theta - b.theta) / (2 * eps), dp = (a.psi - b.psi) / (2 * eps);
         assert(std::fabs(dt - he.gt[k][c]) < 1e-5 * (1 + std::fabs(dt)));
         assert(std::fabs(dp - he.gp[k][c]) < 1e-5 * (1 + std::fabs(dp)));
@@ -79,14 +79,34 @@ void test_hinge_survives_concave_joint() {
   Vec3 xa(R * std::cos(-M_PI / 2), R * std::sin(-M_PI / 2), 0);
   Vec3 xb(R * std::cos(M_PI / 2), R * std::sin(M_PI / 2), 0);
   Vec3 xi(R * std::cos(-a), R * std::sin(-a), 0), xk(R * std::cos(a), R * std::sin(a), 0);
+  const Vec3 xo(-R, 0, 0);
   double prev = 1.0;
   for (double r = R; r > 0.8 * R; r -= 0.001) {
-    HingeEval he = EvalHinge(xa, xi, Vec3(r, 0, 0), xk, xb, false);
+    HingeEval he = EvalHinge(xa, xi, Vec3(r, 0, 0), xk, xb, xo, false);
     assert(he.theta < prev && std::fabs(he.psi) < 1e-12);
     prev = he.theta;
   }
   assert(prev < 0);
   std::printf("ok hinge angle stays signed through a concave joint\n");
+}
+
+void test_hinge_survives_a_cap_folded_past_its_chord() {
+  // The jump squash pulls the bottom pole inward past the chord between the two ring points a
+  // quarter ring either side (docs/model-sphere.md, Ring bending): theta keeps decreasing
+  // without a jump and psi stays 0 until the joint is well inside the ring. The normal
+  // (xj - xa) x (xb - xj) of an earlier stencil vanished at r = 0 and flipped theta's sign.
+  const double R = 0.045, a = M_PI / 16;
+  const Vec3 xa(0, -R, 0), xb(0, R, 0), xo(-R, 0, 0);
+  const Vec3 xi(R * std::cos(-a), R * std::sin(-a), 0), xk(R * std::cos(a), R * std::sin(a), 0);
+  double prev = EvalHinge(xa, xi, Vec3(R, 0, 0), xk, xb, xo, false).theta;
+  int steps = 0;
+  for (double r = R - 0.5e-3; r > -0.3 * R; r -= 0.5e-3, ++steps) {
+    HingeEval he = EvalHinge(xa, xi, Vec3(r, 0, 0), xk, xb, xo, false);
+    assert(he.theta < prev && prev - he.theta < 0.2 && std::fabs(he.psi) < 1e-12);
+    prev = he.theta;
+  }
+  assert(steps > 100 && prev < -2.5);  // folded through r = 0 to about -163 deg
+  std::printf("ok hinge angle stays continuous through a cap folded past its chord\n");
 }
 
 }  // namespace
@@ -96,5 +116,6 @@ int main() {
   test_internal_forces_balance();
   test_hinge_gradients();
   test_hinge_survives_concave_joint();
+  test_hinge_survives_a_cap_folded_past_its_chord();
   return 0;
 }

@@ -91,6 +91,8 @@ std::string SphereResultJson(const SphereScene& sc, const std::string& table,
     << ", \"factorizations\": " << r.factorizations << ", \"step_splits\": " << r.step_splits
     << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
     << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
+    << ", \"min_hub_distance_mm\": " << Num(r.min_hub_distance_mm) << ", \"min_ring_gap_mm\": "
+    << (r.min_ring_gap_mm < 1e8 ? Num(r.min_ring_gap_mm) : std::string("null"))
     << ", \"max_coil_force_mN\": " << Num(r.max_coil_force_mN)
     << ", \"com_start_mm\": " << Arr(r.com_start, 3, 1e3)
     << ", \"com_end_mm\": " << Arr(r.com_end, 3, 1e3)

@@ -44,20 +44,21 @@ void RingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut
   // k g g^T in the Jacobian (the residual is exact; the curvature terms are left out).
   const double c_in = m.b_bend, c_out = m.k_in > 0 ? m.b_bend * m.k_out / m.k_in : 0.0;
   for (const Hinge& hg : m.hinges) {
-    const int ps[5] = {hg.a, hg.i, hg.j, hg.k, hg.b};
-    HingeEval he = EvalHinge(P3(q, hg.a), P3(q, hg.i), P3(q, hg.j), P3(q, hg.k), P3(q, hg.b), true);
+    const int ps[6] = {hg.a, hg.i, hg.j, hg.k, hg.b, hg.o};
+    HingeEval he = EvalHinge(P3(q, hg.a), P3(q, hg.i), P3(q, hg.j), P3(q, hg.k), P3(q, hg.b),
+                             P3(q, hg.o), true);
     double rt = 0, rp = 0;
-    for (int z = 0; z < 5; ++z) {
+    for (int z = 0; z < 6; ++z) {
       rt += he.gt[z].dot(P3(v, ps[z]));
       rp += he.gp[z].dot(P3(v, ps[z]));
     }
     const double ft = m.k_in * (he.theta - hg.theta0) + c_in * rt;
     const double fp = m.k_out * he.psi + c_out * rp;
-    for (int z = 0; z < 5; ++z) f.segment<3>(3 * ps[z]) -= ft * he.gt[z] + fp * he.gp[z];
+    for (int z = 0; z < 6; ++z) f.segment<3>(3 * ps[z]) -= ft * he.gt[z] + fp * he.gp[z];
     if (out.jac) {
       const double at = h * h * m.k_in + h * c_in, ap = h * h * m.k_out + h * c_out;
-      for (int x = 0; x < 5; ++x)
-        for (int y = 0; y < 5; ++y) {
+      for (int x = 0; x < 6; ++x)
+        for (int y = 0; y < 6; ++y) {
           Mat3 c = at * he.gt[x] * he.gt[y].transpose() + ap * he.gp[x] * he.gp[y].transpose();
           AddBlock(m, *out.jac, ps[x], ps[y], c);
         }
@@ -187,12 +188,21 @@ void GroundForces(const SphereModel& m, const Vec& q, const Vec& v,
 
 }  // namespace
 
+void AddSpherePair(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c) {
+  AddPair(m, jac, a, b, c);
+}
+void AddSphereBlock(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c) {
+  AddBlock(m, jac, a, b, c);
+}
+
 void SphereInternalForces(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd,
                           const Vec& F, SphereForceOut& out) {
   out.f->setZero();
   out.modes = 0;
+  out.self_contacts = 0;
   RingForces(m, q, v, out);
   CoilForces3(m, q, v, xd, F, out);
+  SelfContactForces(m, q, v, out);
 }
 
 void SphereForces(const SphereModel& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
@@ -211,6 +221,8 @@ void SphereForces(const SphereModel& m, const Vec& q, const Vec& v, const Vec& x
   RingForces(m, q, v, out);
   CoilForces3(m, q, v, xd, F, out);
   GroundForces(m, q, v, anchors, friction, out);
+  out.self_contacts = 0;
+  SelfContactForces(m, q, v, out);
 }
 
 void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
@@ -239,7 +251,8 @@ void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
 
 void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi) {
   (void)m;
-  HingeEval he = EvalHinge(P3(q, h.a), P3(q, h.i), P3(q, h.j), P3(q, h.k), P3(q, h.b), false);
+  HingeEval he =
+      EvalHinge(P3(q, h.a), P3(q, h.i), P3(q, h.j), P3(q, h.k), P3(q, h.b), P3(q, h.o), false);
   *theta = he.theta;
   *psi = he.psi;
 }
@@ -263,6 +276,7 @@ SphereEnergy ComputeSphereEnergy(const SphereModel& m, const SphereState& s) {
     const double dv = x - s.xd[static_cast<int>(g)] - sg.xv0;
     e.coil += 0.5 * m.cp.k * dv * dv;
   }
+  e.self = SelfContactEnergy(m, s.q);
   const TerrainDef& td = m.scene.terrain;
   for (int p = 0; p < m.n_shell; ++p) {
     const double depth = -m.gn.dot(P3(s.q, p));

@@ -122,6 +122,7 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
       h.j = m.ring[r][j];
       h.k = m.ring[r][(j + 1) % N];
       h.b = m.ring[r][(j + N / 4) % N];
+      h.o = m.ring[r][(j + N / 2) % N];
       h.ring = r;
       h.theta0 = 2.0 * M_PI / N;
       m.hinges.push_back(h);
@@ -138,7 +139,8 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
         p.z() += W * std::cos(2.0 * 2.0 * M_PI * k / N);
         return p;
       };
-      HingeEval he = EvalHinge(pt(j - N / 4), pt(j - 1), pt(j), pt(j + 1), pt(j + N / 4), false);
+      HingeEval he = EvalHinge(pt(j - N / 4), pt(j - 1), pt(j), pt(j + 1), pt(j + N / 4),
+                               pt(j + N / 2), false);
       e += 0.5 * he.psi * he.psi;
     }
     m.k_out = rg.out_of_plane * KirchhoffOutOfPlane(R, m.ei_out, m.gj, 2) * W * W / e;
@@ -267,11 +269,22 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
   for (int p = 0; p < m.n; ++p) couple(p, p);
   for (const Link& k : m.links) couple(k.i, k.j);
   for (const Hinge& h : m.hinges) {
-    const int ps[5] = {h.a, h.i, h.j, h.k, h.b};
+    const int ps[6] = {h.a, h.i, h.j, h.k, h.b, h.o};
     for (int x : ps)
       for (int y : ps) couple(x, y);
   }
   for (const CoilSeg& sg : m.segs) couple(sg.i, sg.j);
+  m.selfc = sc.contact;
+  m.shell_adjacent.assign(static_cast<size_t>(m.n_shell) * m.n_shell, 0);
+  for (const Link& k : m.links) {
+    m.shell_adjacent[static_cast<size_t>(k.i) * m.n_shell + k.j] = 1;
+    m.shell_adjacent[static_cast<size_t>(k.j) * m.n_shell + k.i] = 1;
+  }
+  {
+    std::vector<std::pair<int, int>> pairs;
+    AddSelfContactPattern(m, pairs);
+    for (const auto& pr : pairs) couple(pr.first, pr.second);
+  }
   m.blk.assign(static_cast<size_t>(m.n) * m.n, -1);
   Csc& J = m.jac;
   J.n = 3 * m.n;

@@ -5,11 +5,13 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "forces.hpp"
 #include "ldl.hpp"
 #include "sphere/sphere_scene.hpp"
+#include "sphere/sphere_selfcontact.hpp"
 
 namespace smatwin {
 namespace sphere {
@@ -21,11 +23,12 @@ struct Link {  // ring stretching between neighbours (Voigt)
   int i, j;
   double rest;
 };
-// Bending at ring joint j (neighbours i, k). The ring's local plane is the plane through the
-// points a = j - N/4, j, b = j + N/4 (a quarter ring either side): the in-plane turn is the
-// signed angle of (d1, d2) about its normal, the out-of-plane turn is n . (d2^ - d1^).
+// Bending at ring joint j (neighbours i, k). The ring's local plane is spanned by the chord
+// from a = j - N/4 to b = j + N/4 (a quarter ring either side) and the diameter from j to its
+// opposite point o = j + N/2 (sphere_hinge.hpp): the in-plane turn is the signed angle of
+// (d1, d2) about its normal, the out-of-plane turn is n . (d2^ - d1^).
 struct Hinge {
-  int a, i, j, k, b;
+  int a, i, j, k, b, o;
   int ring;
   double theta0;  // rad, rest in-plane turn (2 pi / N)
 };
@@ -54,6 +57,8 @@ struct SphereModel {
   bool slack = true;                                      // coils carry tension only (coils.slack)
   double strip_width = 0, ei_in = 0, ei_out = 0, gj = 0;  // m, N*m^2 (docs/model-sphere.md)
   double gravity = 9.81;
+  SelfContactDef selfc;  // ring points against the hub and each other (sphere_selfcontact.cpp)
+  std::vector<uint8_t> shell_adjacent;  // n_shell^2: neighbours on a ring (never in contact)
   // Ground: the plane n . x = 0 through the origin, n tilted from +z so that it rises toward +x.
   Vec3 gn, gt1, gt2;
   Vec q0;        // initial world positions (resting on the start octant)
@@ -103,9 +108,11 @@ struct SphereForceOut {
   double drag = 0.0;
   uint64_t modes = 0;
   int contacts = 0;
+  int self_contacts = 0;  // ring points pressing on the hub
   std::vector<uint8_t>* seg_mode = nullptr;
   std::vector<uint8_t>* stick_mode = nullptr;
   bool freeze = false;
+  const std::vector<std::pair<int, int>>* ring_pairs = nullptr;  // ring-ring candidates
 };
 
 // All forces at (q, v) with dashpot lengths xd (start of step) and coil forces F; f is
@@ -119,13 +126,27 @@ void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
                          std::vector<Anchor3>& anchors);
 
 struct SphereEnergy {
-  double kinetic = 0, gravity = 0, ring = 0, hinge = 0, coil = 0, ground = 0;
-  double elastic() const { return ring + hinge + coil + ground; }
+  double kinetic = 0, gravity = 0, ring = 0, hinge = 0, coil = 0, ground = 0, self = 0;
+  double elastic() const { return ring + hinge + coil + ground + self; }
 };
 SphereEnergy ComputeSphereEnergy(const SphereModel& m, const SphereState& s);
 
 // Hinge measures at joint h (tests): in-plane turn theta and out-of-plane turn psi.
 void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi);
+
+// Self-contact (sphere_selfcontact.cpp): the particle pairs it may couple (Jacobian pattern),
+// its forces (implicit form, added into out), energy, and the closest ring point to the centre.
+void AddSelfContactPattern(const SphereModel& m, std::vector<std::pair<int, int>>& pairs);
+void SelfContactForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut& out);
+double SelfContactEnergy(const SphereModel& m, const Vec& q);
+double MinHubDistance(const SphereModel& m, const Vec& q);
+double MinRingGap(const SphereModel& m, const Vec& q);  // closest two non-neighbour ring points
+// Ring-point pairs that may touch within a step of length h from (q, v) (contact.rings).
+void SelfContactCandidates(const SphereModel& m, const Vec& q, const Vec& v, double h,
+                           std::vector<std::pair<int, int>>& pairs);
+void AddSphereBlock(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c);
+// Adds c to the (a, a) and (b, b) blocks of the Jacobian values and -c to (a, b), (b, a).
+void AddSpherePair(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c);
 
 // Height of a world point above the ground plane (along its normal).
 inline double Gap(const SphereModel& m, const Vec3& x) { return m.gn.dot(x); }

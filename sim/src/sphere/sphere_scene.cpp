@@ -38,7 +38,8 @@ bool IsSphereSceneFile(const std::string& path, const std::vector<std::string>& 
 SphereScene ParseSphereScene(const std::string& text, const std::string& path,
                              const std::vector<std::string>& overrides) {
   TomlDoc doc = ReadSceneDoc(text, path, overrides);
-  SceneReader r(doc, {"scene", "robot", "rings", "coils", "terrain", "drive", "options"});
+  SceneReader r(doc,
+                {"scene", "robot", "rings", "coils", "contact", "terrain", "drive", "options"});
   SphereScene sc;
   sc.path = path;
   r.String("scene.name", &sc.name);
@@ -99,6 +100,16 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   ReadCoilLaw(r, &co);             // the law and its keys are the planar ring's (scene_parse.cpp)
   r.Quantity("coils.end_mass", "mass", &sc.end_mass, 0.0, 1.0);
   r.Bool("coils.slack", &sc.coil_slack);
+
+  // Self-contact (sphere_selfcontact.hpp): ring points against the hub and each other.
+  SelfContactDef& ct = sc.contact;
+  r.Bool("contact.hub", &ct.hub);
+  r.Quantity("contact.hub_radius", "length", &ct.hub_radius, 0.0, 0.5 * sc.rings.radius);
+  r.Bool("contact.rings", &ct.rings);
+  r.Quantity("contact.ring_gap", "length", &ct.ring_gap, 0.0, 8e-3);
+  r.Quantity("contact.k", "stiffness", &ct.k, 1.0, 1e8);
+  r.Quantity("contact.b", "damping", &ct.b, 0.0, 1e5);
+  r.Quantity("contact.smooth", "length", &ct.smooth, 0.0, 1e-3);
 
   TerrainDef& te = sc.terrain;
   if (r.String("terrain.kind", &s)) {

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "scene.hpp"
+#include "sphere/sphere_selfcontact.hpp"
 
 namespace smatwin {
 namespace sphere {
@@ -43,6 +44,7 @@ struct SphereScene {
   DriveDef drive;
   OptionsDef options;  // implicit_euler only; fidelity full or pwm_average
   RobotDef robot;
+  SelfContactDef contact;          // [contact]: ring points against the hub
   bool refactor_on_branch = true;  // options.refactor_on_branch: new factor when a branch flips
   bool coil_slack = true;          // coils.slack: a compressed coil buckles and carries nothing
   double end_mass = 0.02933e-3;    // kg at each coil end on a ring: crimp + 1/6 of the coil wire

@@ -126,6 +126,8 @@ void SphereSimulator::Begin(bool record_traj) {
   jcur_ = base_;
   jalt_ = base_;
   seg_mode_.assign(ns, 0);
+  ring_pairs_.clear();
+  ring_pairs_.reserve(static_cast<size_t>(m.n_shell) * (m.n_shell - 1) / 2);
   stick_mode_.assign(m.n_shell, 0);
   have_factor_ = false;
   if (!analyzed_) {
@@ -211,6 +213,17 @@ bool SphereSimulator::Advance(double dur, const std::array<double, SMA_MAX_CHANN
     double clearance = 1e9;
     for (int p = 0; p < m.n_shell; ++p) clearance = std::min(clearance, Gap(m, P3(s_.q, p)));
     res_.max_penetration_mm = std::max(res_.max_penetration_mm, -1e3 * clearance);
+    res_.min_hub_distance_mm = std::min(res_.min_hub_distance_mm, 1e3 * MinHubDistance(m, s_.q));
+    if (started_) {  // from this step's contact candidates (all pairs when contact.rings is off)
+      double g = 1e30;
+      if (m.selfc.rings) {
+        for (const auto& pr : ring_pairs_)
+          g = std::min(g, (P3(s_.q, pr.first) - P3(s_.q, pr.second)).norm());
+      } else {
+        g = MinRingGap(m, s_.q);
+      }
+      res_.min_ring_gap_mm = std::min(res_.min_ring_gap_mm, 1e3 * g);
+    }
     if (-clearance > op.max_penetration) ++penetration_steps_;
     if (started_) {
       clearance_max_ = std::max(clearance_max_, clearance);
@@ -311,6 +324,8 @@ bool SphereSimulator::StepImplicit(double h) {
   out.drag = drag_;
   out.seg_mode = &seg_mode_;
   out.stick_mode = &stick_mode_;
+  SelfContactCandidates(m, s.q, s.v, h, ring_pairs_);
+  out.ring_pairs = &ring_pairs_;
   // r(v) = M (v - v_n) - h f(q_n + h v, v); with `jac` also its Jacobian (into jx_).
   auto eval = [&](const Vec& v, Vec& r, bool jac) {
     qk_ = s.q + h * v;

@@ -36,6 +36,8 @@ struct SphereResult {
        newton_fail = 0;
   int particles = 0, coils = 0, segments = 0;
   double max_penetration_mm = 0, max_coil_force_mN = 0;
+  double min_hub_distance_mm = 1e9;  // closest any ring point came to the centre particle
+  double min_ring_gap_mm = 1e9;      // closest two ring points (not ring neighbours) came
   Pose start, end;
   double rotation_deg = 0;  // rotation of the body from the pattern start to the end
   std::vector<double> coil_len_end, coil_len_natural;
@@ -81,6 +83,7 @@ class SphereSimulator {
   // workspace, allocated in Begin
   Vec f_, r_, dv_, dv1_, vk_, v1_, qk_, xd_new_, F1_, F0_, rate_;
   std::vector<uint8_t> seg_mode_, stick_mode_;
+  std::vector<std::pair<int, int>> ring_pairs_;  // contact candidates of the current step
   std::vector<double> jx_, jcur_, jalt_, base_;
   Ldl ldl_;
   bool analyzed_ = false;
