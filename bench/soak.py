@@ -69,6 +69,10 @@ RUN_MAX_S = {
 }  # longest run of a shipped pattern, board seconds
 CHUNK_EVENTS = 100_000  # check and forget the trace at the next idle point past this
 RSS_SLACK_KB = 256  # allowed RSS growth over a process life (page-cache noise)
+# QEMU: least host turn-round assumed around UPLOAD_END, ticks (a STATUS round trip is 2-8
+# idle, 10 seen under load: hil/boards/qemu.toml estop_latency_ticks); twice the measured one
+# if more
+MIN_SLACK = 20
 
 
 class _GaveUp(Exception):
@@ -118,6 +122,14 @@ class Figures:
     noisy_gave_up_what: list = field(default_factory=list)
     rtt_pinned_splits: int = 0
     grid_moves: int = 0
+    # QEMU: the longest UPLOAD_END (STATUS before to STATUS after, ticks), and the ENDs held
+    # back past an old-grid boundary (see Board._before_end)
+    end_ticks_max: int = 0
+    end_waits: int = 0
+    # QEMU: table changes placed by trying each grid tick the window allows, and the most
+    # distinct coil states tried at once
+    tried_splits: int = 0
+    placements_max: int = 0
     processes: list = field(default_factory=list)  # leak samples per process life
     action_wall_s: Counter = field(default_factory=Counter)
     action_count: Counter = field(default_factory=Counter)
@@ -234,7 +246,14 @@ class Board:
         # the checker: every boot starts with the coils at rest on the grid of tick 1
         self.table_now = self.active
         self.grid, self.state = 1, None
-        self.pending_split: tuple[int, int, bytes] | None = None
+        self.pending_split: tuple | None = None  # (t0, t1, table, END window)
+        # QEMU: placements of a table change the run after it could not tell apart, as
+        # (grid, pins' coil state, guard's coil state); None: the one placement is exact
+        self.alts: list | None = None
+        # QEMU: the boot's run check of the stored table takes guest ticks before the first
+        # period, so the grid of tick 1 is the posix port's only; the coils are at rest (a
+        # fixed point of idle periods), so the first run's boundary sets the grid exactly
+        self.grid_free = self.soak.kind != "posix"
         self._connect()
         info = self.link.identify()
         if self.active is None:
@@ -255,6 +274,9 @@ class Board:
         fig = self.fig
 
         def timed(*a, **k):
+            end = (a[0] if a else k.get("type_")) == pr.UPLOAD_END
+            if end and self.soak.kind == "qemu" and not self.noisy:
+                self._before_end(link)
             t0 = time.monotonic()
             r = orig(*a, **k)
             dt = time.monotonic() - t0
@@ -267,6 +289,8 @@ class Board:
                 if dt > bound:
                     raise SoakError(f"{self.where()}: a command took {dt:.2f} s (bound "
                                     f"{bound} s): stuck")  # fmt: skip
+            if end and self.soak.kind == "qemu" and not self.noisy:
+                self._after_end(link)
             return r
 
         link.request = timed
@@ -277,6 +301,50 @@ class Board:
             return orig_tlm(payload)
 
         link._telemetry = counted
+
+    # ---- QEMU: the ticks around an UPLOAD_END ----
+    # Guest time runs while the board handles UPLOAD_END, and its guard counts no PWM period
+    # meanwhile (the table view is scratch during the run check: firmware.c, do_upload_end
+    # clears have_table, so the tick skips the period logic until sma_fw_table_changed
+    # restarts the grid at the first tick after it). So the board counts the old grid's idle
+    # periods up to END's arrival u and the new grid's from END's completion v on; between
+    # them, hundreds of ticks of validation count nothing. u is pinned by a STATUS just
+    # before END (its tick t_a; the host's turn-round to END is one STATUS round trip, and
+    # END is held back until no old-grid boundary lies that close), v by a STATUS right
+    # after END's reply (its tick t_b, v within one round trip before it).
+    def _rtt(self, link: pr.Link) -> tuple[int, int]:
+        """Two STATUS in a row: the later tick and the round trip between them, in ticks."""
+        a = link.status()["tick"]
+        b = link.status()["tick"]
+        return b, b - a
+
+    def _before_end(self, link: pr.Link) -> None:
+        t_a, rtt = self._rtt(link)
+        slack = max(2 * rtt, MIN_SLACK)
+        exact = self.pending_split is None and not hasattr(self, "_trunc_t0")
+        if exact and self.table_now is not None:
+            phase = self.grid % P
+            for _attempt in range(3):
+                nb = t_a + 1 + (phase - t_a - 1) % P  # the old grid's next boundary
+                if nb > t_a + slack:
+                    break
+                self.fig.end_waits += 1
+                # let it pass: END then comes almost a whole period before the next one
+                while t_a < nb:
+                    t_a, rtt = self._rtt(link)
+                    slack = max(slack, 2 * rtt)
+            nb = t_a + 1 + (phase - t_a - 1) % P
+            exact = nb > t_a + slack
+        self._end_win = {"t_a": t_a, "slack_a": slack, "exact_a": exact}
+
+    def _after_end(self, link: pr.Link) -> None:
+        w = getattr(self, "_end_win", None)
+        if w is None:
+            return
+        t_b, rtt = self._rtt(link)
+        t_b -= rtt  # the first STATUS after END's reply
+        w["t_b"], w["slack_b"] = t_b, max(2 * rtt, MIN_SLACK)
+        self.fig.end_ticks_max = max(self.fig.end_ticks_max, t_b - w["t_a"])
 
     def where(self) -> str:
         return f"{self.soak.kind}-{self.n} boot {getattr(self, 'boot_no', 0)}"
@@ -387,6 +455,9 @@ class Board:
                 self.run_starts += 1
                 if self.pending_split is not None:
                     self.resolve_split(e.tick)  # its boundary pins the new grid
+                elif self.grid_free:
+                    self.grid += (e.tick - self.grid) % P  # at rest since boot: exact
+                    self.grid_free = False
                 elif self.table_now is not None and (e.tick - self.grid) % P:
                     # The run starts off the grid the board's ticks had: it moved while
                     # idle (a tick number skipped between runs: no TIMING fault then). The
@@ -394,7 +465,7 @@ class Board:
                     # idle periods in between are uncertain by one: lenient from here.
                     self.fig.grid_moves += 1
                     debug(f"{self.where()}: run at {e.tick} off the grid {self.grid}")
-                    self.pending_split = (e.tick - P, e.tick - 1, self.table_now)
+                    self.pending_split = (e.tick - P, e.tick - 1, self.table_now, None)
                     self.resolve_split(e.tick)
                     self.ref_ok = False
         self.fig.telemetry_events += len(evs)
@@ -454,17 +525,30 @@ class Board:
         if not final and later and any(e.kind == pr.EV_EDGE for e in later):
             raise SoakError(f"{self.where()}: edges after the idle point {t_now}")
         # 1. the limits on the board's own trace (check_limits, from the pins' coil state)
-        # and 2. the guarded reference schedule edge for edge (from the guard's state)
-        st_check = copy.deepcopy(self.state)
-        try:
-            edges = su.check_segment(self.table_now, evs, self.grid, end, st_check,
-                                     self.ref_state, reference=self.ref_ok)  # fmt: skip
-        except AssertionError as e:
-            if "breaks a limit" in str(e):
+        # and 2. the guarded reference schedule edge for edge (from the guard's state), for
+        # each placement of the last table change still open (QEMU: see resolve_split); a
+        # failure counts only if every placement fails
+        results, first = [], None
+        for g, st, ref in self.alts or [(self.grid, self.state, self.ref_state)]:
+            st_c, ref_c = copy.deepcopy(st), copy.deepcopy(ref)
+            try:
+                edges = su.check_segment(self.table_now, evs, g, end, st_c, ref_c,
+                                         reference=self.ref_ok)  # fmt: skip
+            except AssertionError as e:
+                first = first or e
+                continue
+            if (st_c, ref_c) not in [(a, b) for _e, a, b in results]:
+                results.append((edges, st_c, ref_c))
+        if not results:
+            if "breaks a limit" in str(first):
                 self.fig.violations += 1
             else:
                 self.fig.reference_mismatches += 1
-            raise SoakError(f"{self.where()}: {e} (table {limit_names(t)})") from None
+            alts = f", each of {len(self.alts)} placements" if self.alts else ""
+            raise SoakError(f"{self.where()}: {first} (table {limit_names(t)}{alts})")
+        edges, self.state, self.ref_state = results[0]
+        # placements that led to the same coil state are one from here
+        self.alts = [(end, a, b) for _e, a, b in results] if len(results) > 1 else None
         # 3. posix: the pins (the port's PWM emulation) equal the telemetry
         if self.soak.kind == "posix" and not final:
             # a new grid may start before the old one's next boundary: its pins are the next
@@ -487,14 +571,16 @@ class Board:
         self.fig.periods_checked += nper
         self.fig.chunks_checked += 1
         self.fig.holds_seen += len(su.kind(evs, pr.EV_HOLD))
-        self.state = st_check
         self.events = later
         if new_table is not None:
             nt = ct.parse(new_table)
+            states = [x for _g, a, b in self.alts or [] for x in (a, b)]
             for c in range(nt.channels):  # the board clamps the budget to the new cap
-                for st in (self.state, self.ref_state):
+                for st in [self.state, self.ref_state, *states]:
                     st[c].level = min(st[c].level, nt.coil(c).burst * 1000)
             self.table_now, self.grid = new_table, new_grid
+            if self.alts:
+                self.alts = [(new_grid, a, b) for _g, a, b in self.alts]
         else:
             self.grid = end
 
@@ -535,6 +621,7 @@ class Board:
         self.sample(st0["tick"])
         err = None
         ended = True
+        self._end_win = None
         try:
             if how == "valid":
                 self.link.upload(table)
@@ -545,14 +632,15 @@ class Board:
         except pr.ProtocolError as e:
             err = e
             ended = e.what == "upload end"
+        win = self._end_win
         st1 = self.drain()
-        if self.soak.kind != "posix":
-            # Guest time runs on while the board validates and while the host turns round:
-            # the change is at END's reply, which the host answered with the STATUS of
-            # tick t1; with less than a PWM period of host latency (10 ms of guest time,
-            # some 50 ms of wall time here) the window [t1 - P + 1, t1] holds one grid
-            # tick, which the next run's boundary picks.
-            st0 = {"tick": max(st0["tick"], st1["tick"] - P + 1)}
+        if self.soak.kind != "posix" and ended:
+            if win is None or "t_b" not in win:
+                raise SoakError(f"{self.where()}: UPLOAD_END without its STATUS pair")
+            # the change spans END: from t_a (the old grid's last counted boundary is at or
+            # before it) to t_b (the new grid's first boundary is at most a round trip before
+            # it); the next run's boundary picks that one (resolve_split)
+            st0, st1 = {"tick": win["t_a"]}, {"tick": win["t_b"]}
             self.fig.rtt_pinned_splits += 1
         if how == "truncated":
             # UPLOAD_END refused with UPLOAD_SIZE restarted the grid too; the re-upload that
@@ -563,44 +651,115 @@ class Board:
             t0 = (
                 self.__dict__.pop("_trunc_t0", st0["tick"]) if ends > 1 else st0["tick"]
             )
-            self._table_changed(t0, st1["tick"], table if err is None else None, ends)
+            self._table_changed(t0, st1["tick"], table if err is None else None, ends,
+                                win=win if ends == 1 else None)  # fmt: skip
         return err
 
-    def _table_changed(
-        self, t0: int, t1: int, accepted: bytes | None, ends: int = 1
-    ) -> None:
+    def _table_changed(self, t0: int, t1: int, accepted: bytes | None, ends: int = 1,
+                       win: dict | None = None) -> None:  # fmt: skip
         """The board restarted its grid at a tick in [t0, t1]: the first boundary of the new
         grid is in [t0 + 1, t1 + 1]. posix: t0 == t1 (no board time passes while it is idle
         and reads an upload), exact; otherwise the next run's boundary pins it (see
         resolve_split). Several UPLOAD_ENDs in [t0, t1] with t0 < t1 leave the idle periods
         between them unknown: the board is power-cycled then (a documented reset), which
-        puts its coils and the checker's at rest again, exactly."""
+        puts its coils and the checker's at rest again, exactly. `win`: QEMU, the ticks
+        around END (_before_end, _after_end)."""
         if accepted is not None:
             self.active = accepted
         table = self.active
-        debug(
-            f"{self.where()}: table change in [{t0}, {t1}], ends {ends}, grid {self.grid}"
-        )
+        self.grid_free = False  # the change's window places the grid from here
+        debug(f"{self.where()}: table change in [{t0}, {t1}], ends {ends}, grid "
+              f"{self.grid}, {win}")  # fmt: skip
         if ends > 1 and t0 != t1:
             self.soak.fig.faults_injected["power_cycle"] += 1
             self.boot(why="power cycle after several table changes")
             self.soak.fig.faults_recovered["power_cycle"] += 1
             return
-        if t0 == t1:
+        if t0 == t1 and win is None:
             self.check_chunk(t1, new_grid=t1 + 1, new_table=table)
             self.pending_split = None
         else:
-            self.pending_split = (t0, t1, table)
+            self.pending_split = (t0, t1, table, win)
+
+    def _placements(self, cands: list[int], run_tick: int) -> None:
+        """The new grid may start at any of `cands` (the coils in the same state at each):
+        one alternative per distinct coil state at the run's boundary. Idle periods drive
+        the state to a fixed point, so a few distinct ones remain of hundreds of ticks."""
+        self.fig.tried_splits += 1
+        base = self.alts or [(self.grid, self.state, self.ref_state)]
+        out: list = []
+        t = ct.parse(self.table_now)
+        order = sorted(cands, reverse=True)  # fewest idle periods first
+        for _g, st, ref in base:
+            a, b = copy.deepcopy(st), copy.deepcopy(ref)
+            su.advance_idle(t, a, (run_tick - order[0]) // P)
+            su.advance_idle(t, b, (run_tick - order[0]) // P)
+            prev = None
+            for i in range(len(order)):
+                if i:
+                    su.advance_idle(t, a, 1)
+                    su.advance_idle(t, b, 1)
+                if prev is not None and (a, b) == prev:
+                    break  # a fixed point: every earlier grid gives this state too
+                prev = (copy.deepcopy(a), copy.deepcopy(b))
+                if all(prev != (x, y) for _r, x, y in out):
+                    out.append((run_tick, *prev))
+        self.fig.placements_max = max(self.fig.placements_max, len(out))
+        debug(
+            f"{self.where()}: {len(cands)} grid ticks, {len(out)} distinct coil states"
+        )
+        self.alts = out if len(out) > 1 else None
+        if len(out) == 1:
+            self.state, self.ref_state = (
+                copy.deepcopy(out[0][1]),
+                copy.deepcopy(out[0][2]),
+            )
+            self.grid = run_tick
 
     def resolve_split(self, run_tick: int) -> None:
         """A run started at `run_tick` (a boundary of the new grid) after a table change whose
         tick is known only within [t0, t1]: the new grid is the tick congruent to it."""
         if self.pending_split is None:
             return
-        t0, t1, table = self.pending_split
+        t0, t1, table, win = self.pending_split
         self.pending_split = None
         cands = [g for g in range(t0 + 1, t1 + 2) if (run_tick - g) % P == 0]
-        debug(f"{self.where()}: split [{t0}, {t1}] by a run at {run_tick}: {cands}")
+        debug(f"{self.where()}: split [{t0}, {t1}] by a run at {run_tick}: {len(cands)} "
+              f"candidates {cands[:2]}..{cands[-2:]}")  # fmt: skip
+        if win is not None:
+            # QEMU: the old grid counted its boundaries up to END's arrival (within slack_a
+            # after t_a, and none lies there unless exact_a is false), the new grid starts at
+            # most slack_b before t_b
+            if not cands:
+                raise SoakError(f"{self.where()}: a run at {run_tick} fits no grid the table "
+                                f"change in [{t0}, {t1}] allows")  # fmt: skip
+            tight = [g for g in cands if g > t1 - win["slack_b"]]
+            if win["exact_a"]:
+                # the old grid exact; the new one at the single tick a round trip before t_b
+                # allows, or (a slower host) at any tick the window allows: every placement
+                # that leads to a different coil state at the run is checked (check_chunk)
+                g = tight[0] if len(tight) == 1 else max(cands)
+                keep = [e for e in self.events if e.tick >= g]
+                self.events = [e for e in self.events if e.tick < g]
+                self.check_chunk(t0, new_grid=g, new_table=table)
+                self.events = keep + self.events
+                if len(tight) != 1:
+                    self._placements(cands, run_tick)
+                return
+            else:
+                # ambiguous: the most idle periods (the old grid up to the latest tick END can
+                # have arrived, the earliest new grid): the checker's coils are then at least
+                # as cool as the board's, so it cannot flag a breach the board did not make;
+                # the reference is exact no more until a reboot
+                self.fig.approx_table_splits += 1
+                self.ref_ok = False
+                g = min(cands)
+                old_until = min(t0 + win["slack_a"], g - 1)
+            keep = [e for e in self.events if e.tick >= g]
+            self.events = [e for e in self.events if e.tick < g]
+            self.check_chunk(old_until, new_grid=g, new_table=table)
+            self.events = keep + self.events
+            return
         if len(cands) != 1:
             # ambiguous (t1 - t0 >= P): the latest grid, i.e. the most idle periods: the
             # checker's coils are then at least as cool as the board's, so it cannot flag a
