@@ -7,7 +7,9 @@ and the command that produces each.
 
 Sources (each written by the command named in MISSING below): fuzz.json (bench/fuzz.sh),
 soak-posix.json and soak-qemu.json (bench/soak.py), properties.json (the hil property
-tests), power_cut.json (bench/power_cut.py), noisy_link.json (bench/noisy_link.py).
+tests), power_cut.json (bench/power_cut.py), noisy_link.json (bench/noisy_link.py),
+store_cuts.json (the cmocka store test, firmware/tests/test_store.c, when
+SMA_STORE_CUTS_OUT names the file).
 Nothing here computes a figure: it reads what those runs computed.
 """
 
@@ -24,13 +26,16 @@ DIR = ROOT / "out" / "reliability"
 COMMANDS = {
     "fuzz.json": "bench/fuzz.sh 600",
     "soak-posix.json": "nice -n 10 .venv/bin/python bench/soak.py --board posix --hours 24",
-    "soak-qemu.json": "nice -n 10 .venv/bin/python bench/soak.py --board qemu --hours 0.5",
+    "soak-qemu.json": "nice -n 10 .venv/bin/python bench/soak.py --board qemu --channels 9 "
+    "--hours 0.1",
     "soak-qemu-22.json": "nice -n 10 .venv/bin/python bench/soak.py --board qemu --channels 22 "
-    "--skip-table sphere --hours 0.05 --out out/reliability/soak-qemu-22.json",
+    "--hours 0.05 --out out/reliability/soak-qemu-22.json",
     "properties.json": ".venv/bin/pytest hil/test_properties.py --board posix -s "
     "(longer: SMADRIVE_PROPERTY_EXAMPLES=500)",
     "power_cut.json": ".venv/bin/python bench/power_cut.py [--board qemu]",
     "noisy_link.json": ".venv/bin/python bench/noisy_link.py",
+    "store_cuts.json": "SMA_STORE_CUTS_OUT=out/reliability/store_cuts.json "
+    "build/host/firmware/tests/test_store",
 }
 
 
@@ -125,6 +130,17 @@ def power_cut_lines(d: dict) -> list[str]:
     return out
 
 
+def store_cut_lines(d: dict) -> list[str]:
+    out = []
+    for r in d["runs"]:
+        out.append(f"  {r['what']}: {r['tried']} cut points tried (every one of "
+                   f"{r['byte_operations']} byte operations, and after the last), "
+                   f"{r['survived']} survived")  # fmt: skip
+    out.append(f"  in all: {d['tried']} tried, {d['survived']} survived, "
+               f"{'PASS' if d['failed_tests'] == 0 else str(d['failed_tests']) + ' tests FAILED'}")  # fmt: skip
+    return out
+
+
 def noisy_lines(d: dict) -> list[str]:
     out = [
         "  byte error rate  uploads completed  corrupt tables refused/accepted/gave up"
@@ -144,6 +160,7 @@ SECTIONS = [
     ("Soak, QEMU, 22 channels", "soak-qemu-22.json", soak_lines),
     ("Property tests", "properties.json", properties_lines),
     ("Power cuts", "power_cut.json", power_cut_lines),
+    ("Power cuts, the store (cmocka)", "store_cuts.json", store_cut_lines),
     ("Noisy line", "noisy_link.json", noisy_lines),
 ]
 

@@ -4,6 +4,9 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#ifndef SMA_TARGET_TEST
+#include <stdlib.h> /* getenv */
+#endif
 #include <cmocka.h>
 
 #include "fake_hal.h"
@@ -120,6 +123,16 @@ static uint32_t cut_step(uint32_t k) {
 #endif
 }
 
+/* Cut points tried and survived per test, printed and (host, SMA_STORE_CUTS_OUT=FILE) written
+ * as JSON for bench/reliability.py: a point counts as survived once every check after it passed,
+ * so a failing test leaves survived below tried. */
+struct cut_count {
+  const char *what;
+  uint32_t ops, tried, survived;
+};
+static struct cut_count cut_counts[2];
+static unsigned cut_runs;
+
 /*
  * The power-cut property: with `active` holding a committed table, cut the power at byte k of
  * an upload of `next` for every k (erase, table, padding, header, marker), then boot: the
@@ -127,9 +140,10 @@ static uint32_t cut_step(uint32_t k) {
  * marker's very last byte and left it readable: then the complete new table).
  */
 static void cut_at_every_byte(const uint8_t *next, uint32_t next_len, uint32_t keep_crc,
-                              uint8_t keep_slot) {
+                              uint8_t keep_slot, const char *what) {
   sma_error err;
   uint32_t total, k;
+  struct cut_count *cc = &cut_counts[cut_runs++ % 2u];
   memcpy(snapshot, fake_flash, sizeof snapshot);
   /* Count the byte operations of an uninterrupted upload. */
   boot();
@@ -137,7 +151,11 @@ static void cut_at_every_byte(const uint8_t *next, uint32_t next_len, uint32_t k
   assert_int_equal(upload(next, next_len, 64, 9, &err), SMA_S_OK);
   total = fake_flash_ops;
   assert_true(total > FAKE_SLOT_SIZE + next_len);
+  cc->what = what;
+  cc->ops = total;
+  cc->tried = cc->survived = 0;
   for (k = 0; k <= total; k += cut_step(k)) {
+    cc->tried++;
     memcpy(fake_flash, snapshot, sizeof snapshot);
     fake_flash_power_on();
     boot();
@@ -158,7 +176,14 @@ static void cut_at_every_byte(const uint8_t *next, uint32_t next_len, uint32_t k
       assert_int_not_equal(boot(), keep_slot);
       assert_int_equal(tv.crc, crc_of(next, next_len));
     }
+    cc->survived++;
   }
+  print_message(
+      "store power cuts, %s: %u cut points tried over %u byte operations (%s), %u "
+      "survived\n",
+      what, (unsigned)cc->tried, (unsigned)cc->ops,
+      cut_step(0) == 1u ? "before each and after the last" : "every 61st of the erase, then each",
+      (unsigned)cc->survived);
 }
 
 static void power_cut_at_every_byte_keeps_the_only_table(void **state) {
@@ -166,7 +191,7 @@ static void power_cut_at_every_byte_keeps_the_only_table(void **state) {
   (void)state;
   boot();
   assert_int_equal(upload(tab_a, len_a, 256, 9, &err), SMA_S_OK);
-  cut_at_every_byte(tab_b, len_b, crc_of(tab_a, len_a), 0);
+  cut_at_every_byte(tab_b, len_b, crc_of(tab_a, len_a), 0, "one table stored");
 }
 
 static void power_cut_at_every_byte_with_two_tables_keeps_the_newest(void **state) {
@@ -176,7 +201,7 @@ static void power_cut_at_every_byte_with_two_tables_keeps_the_newest(void **stat
   assert_int_equal(upload(tab_a, len_a, 256, 9, &err), SMA_S_OK);
   assert_int_equal(upload(tab_b, len_b, 256, 9, &err), SMA_S_OK);
   /* Slot 0 (older, A) is overwritten by C; B in slot 1 must survive every cut. */
-  cut_at_every_byte(tab_c, len_c, crc_of(tab_b, len_b), 1);
+  cut_at_every_byte(tab_c, len_c, crc_of(tab_b, len_b), 1, "two tables stored");
 }
 
 static void a_table_for_another_channel_count_is_refused(void **state) {
@@ -242,6 +267,34 @@ static void blocks_must_be_sequential_and_complete(void **state) {
   assert_int_equal(sma_store_begin(&st, SMA_TABLE_MAX_BYTES + 1u, 0, &slot), SMA_S_RANGE);
 }
 
+#ifndef SMA_TARGET_TEST
+/* SMA_STORE_CUTS_OUT=FILE: the cut counts as JSON (bench/reliability.py prints them). */
+static void write_cut_counts(int failed) {
+  const char *path = getenv("SMA_STORE_CUTS_OUT");
+  unsigned i, tried = 0, survived = 0;
+  FILE *f;
+  if (path == NULL || *path == '\0') return;
+  f = fopen(path, "w");
+  if (f == NULL) {
+    fprintf(stderr, "test_store: cannot write %s\n", path);
+    return;
+  }
+  fprintf(f,
+          "{\n \"what\": \"firmware/tests/test_store.c: a power cut at every flash byte "
+          "operation of an upload, then a boot\",\n \"failed_tests\": %d,\n \"runs\": [",
+          failed);
+  for (i = 0; i < cut_runs && i < 2u; i++) {
+    const struct cut_count *c = &cut_counts[i];
+    fprintf(f, "%s\n  {\"what\": \"%s\", \"byte_operations\": %u, \"tried\": %u, \"survived\": %u}",
+            i ? "," : "", c->what, (unsigned)c->ops, (unsigned)c->tried, (unsigned)c->survived);
+    tried += c->tried;
+    survived += c->survived;
+  }
+  fprintf(f, "\n ],\n \"tried\": %u,\n \"survived\": %u\n}\n", tried, survived);
+  fclose(f);
+}
+#endif
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test_setup(empty_flash_boots_without_a_table, setup),
@@ -255,5 +308,9 @@ int main(void) {
       cmocka_unit_test_setup(a_crc_other_than_announced_is_refused, setup),
       cmocka_unit_test_setup(blocks_must_be_sequential_and_complete, setup),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  const int failed = cmocka_run_group_tests(tests, NULL, NULL);
+#ifndef SMA_TARGET_TEST
+  write_cut_counts(failed);
+#endif
+  return failed;
 }
