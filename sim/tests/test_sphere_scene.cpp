@@ -68,6 +68,16 @@ void test_bad_keys_refused() {
   Refused("[options]\nfidelity = \"lumped\"\n", "options.fidelity");
   Refused("[shell]\nparticles = 32\n", "unknown table [shell]");
   Refused("[coils]\nf_max = \"600 mN/s\"\n", "coils.f_max: expected \"150 mN\"");
+  Refused("[contact]\nhub_radius = \"30 mm\"\n",
+          "contact.hub_radius: value \"30 mm\" is out of range");
+  Refused("[contact]\nring_gap = \"3 N/m\"\n", "contact.ring_gap: expected");
+  Refused("[contact]\nhub = 1\n", "contact.hub: expected true or false");
+  {  // the [contact] keys and the bdf2 integrator reach the scene
+    SphereScene sc = ParseSphereScene(std::string(kBase), "good.toml",
+                                      {"contact.hub_radius = \"8 mm\"", "contact.rings = false",
+                                       "options.integrator = \"bdf2\""});
+    assert(std::fabs(sc.contact.hub_radius - 8e-3) < 1e-12 && !sc.contact.rings && sc.bdf2);
+  }
   std::string e;
   try {
     ParseSphereScene(std::string(kBase), "bad.toml", {"robot.start_octant = \"S121\""});

@@ -70,8 +70,9 @@ std::string SphereResultJson(const SphereScene& sc, const std::string& table,
   o << "{\"scene\": " << Str(sc.name.empty() ? sc.path : sc.name) << ", \"robot\": \"sphere\""
     << ", \"table\": " << Str(table) << ", \"pattern\": " << Str(sc.drive.pattern)
     << ", \"table_crc\": \"" << crc << "\", \"integrator\": \""
-    << IntegratorName(sc.options.integrator) << "\", \"dt_s\": " << Num(sc.options.dt)
-    << ", \"fidelity\": \"" << FidelityName(sc.options.fidelity) << "\"";
+    << (sc.bdf2 ? "bdf2" : IntegratorName(sc.options.integrator))
+    << "\", \"dt_s\": " << Num(sc.options.dt) << ", \"fidelity\": \""
+    << FidelityName(sc.options.fidelity) << "\"";
   o << ", \"valid\": " << (r.valid ? "true" : "false")
     << ", \"distance_mm\": " << metric(r.distance_mm)
     << ", \"horizontal_mm\": " << metric(r.horizontal_mm)

@@ -88,6 +88,10 @@ struct SphereState {
   Vec xd;                        // per coil segment
   Vec force;                     // per coil
   std::vector<Anchor3> anchors;  // per shell particle
+  // The step before (options.integrator = "bdf2"): h_prev 0 means none (the next step is
+  // implicit Euler, as the first one and one after a step-length jump are).
+  Vec q_prev, v_prev, xd_prev;
+  double h_prev = 0.0;
 };
 
 // Builds the robot, wires each coil to the table channel of the same name (channel_names;
@@ -142,8 +146,14 @@ double SelfContactEnergy(const SphereModel& m, const Vec& q);
 double MinHubDistance(const SphereModel& m, const Vec& q);
 double MinRingGap(const SphereModel& m, const Vec& q);  // closest two non-neighbour ring points
 // Ring-point pairs that may touch within a step of length h from (q, v) (contact.rings).
+// scan caches the last full scan (positions, closest pair): steps whose points cannot have
+// come within reach since skip the scan.
+struct ContactScan {
+  Vec q;             // shell positions at the last full scan
+  double dmin = -1;  // m, closest non-neighbour pair then (< 0: no scan yet)
+};
 void SelfContactCandidates(const SphereModel& m, const Vec& q, const Vec& v, double h,
-                           std::vector<std::pair<int, int>>& pairs);
+                           ContactScan& scan, std::vector<std::pair<int, int>>& pairs);
 void AddSphereBlock(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c);
 // Adds c to the (a, a) and (b, b) blocks of the Jacobian values and -c to (a, b), (b, a).
 void AddSpherePair(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c);

@@ -146,12 +146,16 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
 
   OptionsDef& op = sc.options;
   if (r.String("options.integrator", &s)) {
-    if (!ParseIntegrator(s, &op.integrator))
-      r.Fail("options.integrator", "expected \"implicit_euler\", got \"" + s + "\"");
-    if (op.integrator != Integrator::kImplicitEuler)
-      r.Fail("options.integrator",
-             "the sphere integrates implicit_euler only: the steel rings' stretch (E A / l, "
-             "about 1e7 N/m) needs dt below 1e-6 s explicitly (docs/model-sphere.md)");
+    if (s == "bdf2") {
+      sc.bdf2 = true;  // the same Newton as implicit Euler on BDF2's base state and step
+    } else {
+      if (!ParseIntegrator(s, &op.integrator))
+        r.Fail("options.integrator", "expected \"implicit_euler\" or \"bdf2\", got \"" + s + "\"");
+      if (op.integrator != Integrator::kImplicitEuler)
+        r.Fail("options.integrator",
+               "the sphere integrates implicit_euler or bdf2 only: the steel rings' stretch (E A / "
+               "l, about 1e7 N/m) needs dt below 1e-6 s explicitly (docs/model-sphere.md)");
+    }
   }
   r.Quantity("options.dt", "time", &op.dt, 1e-7, 0.1);
   r.Quantity("options.newton_tol", "length", &op.newton_tol, 1e-15, 1e-3);

@@ -48,6 +48,7 @@ struct SphereScene {
   bool refactor_on_branch = true;  // options.refactor_on_branch: new factor when a branch flips
   bool coil_slack = true;          // coils.slack: a compressed coil buckles and carries nothing
   double end_mass = 0.02933e-3;    // kg at each coil end on a ring: crimp + 1/6 of the coil wire
+  bool bdf2 = false;               // options.integrator = "bdf2": variable-step BDF2 (second order)
   int jacobian_reuse = 20;         // steps an implicit factor may serve (0: refactorise every step)
 };
 

@@ -40,7 +40,7 @@ void AddSelfContactPattern(const SphereModel& m, std::vector<std::pair<int, int>
 }
 
 void SelfContactCandidates(const SphereModel& m, const Vec& q, const Vec& v, double h,
-                           std::vector<std::pair<int, int>>& pairs) {
+                           ContactScan& scan, std::vector<std::pair<int, int>>& pairs) {
   pairs.clear();
   if (!m.selfc.rings) return;
   // A pair can close at most 2 vmax h within the step; twice that plus 1 mm is the margin (a
@@ -48,11 +48,24 @@ void SelfContactCandidates(const SphereModel& m, const Vec& q, const Vec& v, dou
   double vmax = 0;
   for (int p = 0; p < m.n_shell; ++p) vmax = std::max(vmax, P3(v, p).squaredNorm());
   const double reach = m.selfc.ring_gap + 4.0 * std::sqrt(vmax) * h + 1e-3, reach2 = reach * reach;
+  // No pair can be within reach if the closest pair at the last full scan, less twice the
+  // largest displacement since, is beyond it: skip the 4005-pair scan (most steps of a crawl).
+  if (scan.dmin >= 0.0) {
+    double disp = 0;
+    for (int p = 0; p < m.n_shell; ++p)
+      disp = std::max(disp, (P3(q, p) - scan.q.segment<3>(3 * p)).squaredNorm());
+    if (scan.dmin - 2.0 * std::sqrt(disp) > reach) return;
+  }
+  double dmin2 = 1e30;
   for (int p = 0; p < m.n_shell; ++p)
-    for (int r = p + 1; r < m.n_shell; ++r)
-      if (!m.shell_adjacent[static_cast<size_t>(p) * m.n_shell + r] &&
-          (P3(q, p) - P3(q, r)).squaredNorm() < reach2)
-        pairs.emplace_back(p, r);
+    for (int r = p + 1; r < m.n_shell; ++r) {
+      if (m.shell_adjacent[static_cast<size_t>(p) * m.n_shell + r]) continue;
+      const double d2 = (P3(q, p) - P3(q, r)).squaredNorm();
+      dmin2 = std::min(dmin2, d2);
+      if (d2 < reach2) pairs.emplace_back(p, r);
+    }
+  scan.q = q.head(3 * m.n_shell);
+  scan.dmin = std::sqrt(dmin2);
 }
 
 namespace {

@@ -114,7 +114,8 @@ void SphereSimulator::Begin(bool record_traj) {
   res_.coils = static_cast<int>(m.coils.size());
   res_.segments = static_cast<int>(m.segs.size());
   const int nd = 3 * m.n, nc = res_.coils, ns = res_.segments;
-  for (Vec* v : {&f_, &r_, &dv_, &dv1_, &vk_, &v1_, &qk_}) v->setZero(nd);
+  for (Vec* v : {&f_, &r_, &dv_, &dv1_, &vk_, &v1_, &qk_, &qb_, &vb_}) v->setZero(nd);
+  xdb_.setZero(ns);
   xd_new_.setZero(ns);
   for (Vec* v : {&F1_, &F0_, &rate_}) v->setZero(nc);
   base_.assign(m.jac.x.size(), 0.0);
@@ -127,6 +128,8 @@ void SphereSimulator::Begin(bool record_traj) {
   jalt_ = base_;
   seg_mode_.assign(ns, 0);
   ring_pairs_.clear();
+  scan_.q.setZero(3 * m.n_shell);
+  scan_.dmin = -1;
   ring_pairs_.reserve(static_cast<size_t>(m.n_shell) * (m.n_shell - 1) / 2);
   stick_mode_.assign(m.n_shell, 0);
   have_factor_ = false;
@@ -135,6 +138,7 @@ void SphereSimulator::Begin(bool record_traj) {
     analyzed_ = true;
   }
   s_ = InitialSphereState(m);
+  s_.q_prev = s_.q, s_.v_prev = s_.v, s_.xd_prev = s_.xd;  // sized once: steps allocate nothing
   for (SphereState& b : backup_) b = s_;
   record_ = record_traj;
   started_ = stopped_ = false;
@@ -311,12 +315,30 @@ SphereResult SphereSimulator::Finish() {
   return res_;
 }
 
-bool SphereSimulator::StepImplicit(double h) {
+bool SphereSimulator::StepImplicit(double h_step) {
   const SphereModel& m = model_;
   const OptionsDef& op = scene_.options;
   const int nd = 3 * m.n;
   SphereState& s = s_;
-  ForceAt(tau_ + h, F1_);
+  ForceAt(tau_ + h_step, F1_);
+  // Base state and effective step: implicit Euler solves M (v - v_n) = h f(q_n + h v, v) (and
+  // each coil dashpot from xd_n). Variable-step BDF2 (options.integrator = "bdf2") is the same
+  // solve with the base y^ = ((1 + w)^2 y_n - w^2 y_n-1) / (1 + 2 w) for q, v and xd and the
+  // step h (1 + w) / (1 + 2 w), w = h / h_n-1; it falls back to implicit Euler for the first
+  // step and when w > 2.4 (variable-step BDF2 is zero-stable for w < 1 + sqrt 2).
+  double h = h_step;
+  const Vec* qb = &s.q;
+  const Vec* vb = &s.v;
+  const Vec* xdb = &s.xd;
+  const double w = s.h_prev > 0 ? h_step / s.h_prev : 0.0;
+  if (scene_.bdf2 && w > 0 && w < 2.4) {
+    const double a = (1 + w) * (1 + w) / (1 + 2 * w), b = w * w / (1 + 2 * w);
+    qb_ = a * s.q - b * s.q_prev;
+    vb_ = a * s.v - b * s.v_prev;
+    xdb_ = a * s.xd - b * s.xd_prev;
+    qb = &qb_, vb = &vb_, xdb = &xdb_;
+    h = h_step * (1 + w) / (1 + 2 * w);
+  }
   SphereForceOut out;
   out.f = &f_;
   out.xd_new = &xd_new_;
@@ -324,16 +346,16 @@ bool SphereSimulator::StepImplicit(double h) {
   out.drag = drag_;
   out.seg_mode = &seg_mode_;
   out.stick_mode = &stick_mode_;
-  SelfContactCandidates(m, s.q, s.v, h, ring_pairs_);
+  SelfContactCandidates(m, s.q, s.v, h, scan_, ring_pairs_);
   out.ring_pairs = &ring_pairs_;
-  // r(v) = M (v - v_n) - h f(q_n + h v, v); with `jac` also its Jacobian (into jx_).
+  // r(v) = M (v - v^) - h f(q^ + h v, v); with `jac` also its Jacobian (into jx_).
   auto eval = [&](const Vec& v, Vec& r, bool jac) {
-    qk_ = s.q + h * v;
+    qk_ = *qb + h * v;
     out.jac = jac ? &jx_ : nullptr;
     if (jac) std::copy(base_.begin(), base_.end(), jx_.begin());
-    SphereForces(m, qk_, v, s.xd, F1_, s.anchors, op.friction, out);
+    SphereForces(m, qk_, v, *xdb, F1_, s.anchors, op.friction, out);
     ++res_.force_evals;
-    for (int d = 0; d < nd; ++d) r[d] = m.mass[d] * (v[d] - s.v[d]) - h * f_[d];
+    for (int d = 0; d < nd; ++d) r[d] = m.mass[d] * (v[d] - (*vb)[d]) - h * f_[d];
     return r.norm();
   };
   Csc& J = const_cast<Csc&>(m.jac);
@@ -445,10 +467,16 @@ bool SphereSimulator::StepImplicit(double h) {
   ++factor_age_;
   // Dashpot lengths consistent with the accepted end-of-step state.
   out.jac = nullptr;
-  qk_ = s.q + h * vk_;
-  SphereForces(m, qk_, vk_, s.xd, F1_, s.anchors, op.friction, out);
+  qk_ = *qb + h * vk_;
+  SphereForces(m, qk_, vk_, *xdb, F1_, s.anchors, op.friction, out);
+  if (scene_.bdf2) {
+    s.q_prev = s.q;
+    s.v_prev = s.v;
+    s.xd_prev = s.xd;
+    s.h_prev = h_step;
+  }
   s.v = vk_;
-  s.q += h * s.v;
+  s.q = qk_;
   s.xd = xd_new_;
   return converged;
 }
@@ -460,6 +488,12 @@ bool SphereSimulator::StepSplit(double h, int depth) {
   b.v = s_.v;
   b.xd = s_.xd;
   b.anchors = s_.anchors;
+  if (scene_.bdf2) {
+    b.q_prev = s_.q_prev;
+    b.v_prev = s_.v_prev;
+    b.xd_prev = s_.xd_prev;
+    b.h_prev = s_.h_prev;
+  }
   if (StepImplicit(h)) return true;
   if (depth >= scene_.options.newton_split || depth + 1 >= 8) return false;
   ++res_.step_splits;
@@ -467,6 +501,12 @@ bool SphereSimulator::StepSplit(double h, int depth) {
   s_.v = b.v;
   s_.xd = b.xd;
   s_.anchors = b.anchors;
+  if (scene_.bdf2) {
+    s_.q_prev = b.q_prev;
+    s_.v_prev = b.v_prev;
+    s_.xd_prev = b.xd_prev;
+    s_.h_prev = b.h_prev;
+  }
   const double tau0 = tau_;
   bool ok = StepSplit(0.5 * h, depth + 1);
   for (size_t g = 0; g < m.segs.size(); ++g) {

@@ -81,9 +81,10 @@ class SphereSimulator {
   SphereState s_;
   SphereResult res_;
   // workspace, allocated in Begin
-  Vec f_, r_, dv_, dv1_, vk_, v1_, qk_, xd_new_, F1_, F0_, rate_;
+  Vec f_, r_, dv_, dv1_, vk_, v1_, qk_, xd_new_, F1_, F0_, rate_, qb_, vb_, xdb_;
   std::vector<uint8_t> seg_mode_, stick_mode_;
   std::vector<std::pair<int, int>> ring_pairs_;  // contact candidates of the current step
+  ContactScan scan_;
   std::vector<double> jx_, jcur_, jalt_, base_;
   Ldl ldl_;
   bool analyzed_ = false;
