@@ -41,10 +41,17 @@ def errors(r: dict, ref: dict) -> tuple[float, float]:
 
 
 def work_precision(quick: bool) -> None:
-    ref_dt = "1 ms" if quick else "0.5 ms"
-    ref = run(TRANSITION, "--dt", ref_dt, *sets('options.newton_tol = "1e-9 m"'))
+    # The reference is BDF2 (second order) at a quarter millisecond: implicit Euler at 0.5 ms,
+    # the earlier reference, is itself 1.5 % off it in displacement.
+    ref_dt = "0.5 ms" if quick else "0.25 ms"
+    ref = run(
+        TRANSITION,
+        "--dt",
+        ref_dt,
+        *sets('options.newton_tol = "1e-9 m"', 'options.integrator = "bdf2"'),
+    )
     print(
-        f"\n### Transition S111 -> S-1-11, 24 s (reference: implicit Euler, dt {ref_dt}, "
+        f"\n### Transition S111 -> S-1-11, 24 s (reference: BDF2, dt {ref_dt}, "
         f"Newton tol 1 nm)\n"
     )
     print(
@@ -54,23 +61,27 @@ def work_precision(quick: bool) -> None:
         f"CPU {ref['cpu_s']:.1f} s\n"
     )
     print(
-        "| dt, Jacobian reuse | displacement mm | rotation deg | octant end | "
+        "| integrator, dt, Jacobian reuse | displacement mm | rotation deg | octant end | "
         "disp. error % | orient. error % | CPU s | steps | factorizations |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
-    pts = ["1 ms", "2 ms", "5 ms", "10 ms", "20 ms"]
+    pts = ["0.5 ms", "1 ms", "2 ms", "5 ms", "10 ms", "20 ms"]
+    bdf = ["2 ms", "5 ms", "10 ms", "20 ms"]
     if quick:
-        pts = ["2 ms", "5 ms", "10 ms"]
-    cases = [(dt, 20) for dt in pts] + [("5 ms", 0)]
-    for dt, reuse in cases:
+        pts, bdf = ["2 ms", "5 ms"], ["10 ms"]
+    cases = [("implicit_euler", dt, 20) for dt in pts] + [("implicit_euler", "5 ms", 0)]
+    cases += [("bdf2", dt, 20) for dt in bdf]
+    for integ, dt, reuse in cases:
         r = best_of(
             1 if quick else 2,
             TRANSITION,
             "--dt",
             dt,
-            *sets(f"options.jacobian_reuse = {reuse}"),
+            *sets(
+                f"options.jacobian_reuse = {reuse}", f'options.integrator = "{integ}"'
+            ),
         )
-        label = f"{dt}, reuse {reuse}"
+        label = f"{integ}, {dt}, reuse {reuse}"
         if not r["valid"]:
             why = next(
                 (w for w in r["warnings"] if "blow" in w or "NaN" in w), "invalid"
@@ -105,6 +116,22 @@ VARIANTS: list[tuple[str, list[str]]] = [
     ("no out-of-plane stiffness (isotropic hinge)", ["rings.out_of_plane = 0.0"]),
 ]
 
+# Self-contact readings (docs/model-sphere.md, Self-contact), for the jumps only: the hub size
+# is an estimate (5 mm), and without contact the fold passes through the centre.
+JUMP_VARIANTS: list[tuple[str, list[str]]] = [
+    ("hub radius 3 mm", ['contact.hub_radius = "3 mm"']),
+    ("hub radius 8 mm", ['contact.hub_radius = "8 mm"']),
+    ("hub radius 10 mm", ['contact.hub_radius = "10 mm"']),
+    ("no ring-ring contact (hub only)", ["contact.rings = false"]),
+    ("no self-contact", ["contact.hub = false", "contact.rings = false"]),
+]
+
+
+def why_invalid(r: dict) -> str:
+    """The warning that stopped a run (blow-up or NaN), shortened."""
+    w = next((w for w in r["warnings"] if "blow" in w or "NaN" in w), "invalid")
+    return w.replace("blow-up: a particle reached", "stopped:").split(" (limit")[0]
+
 
 def paper(quick: bool) -> None:
     variants = VARIANTS[:3] if quick else VARIANTS
@@ -130,18 +157,25 @@ def paper(quick: bool) -> None:
     print("\n### Jumps: jump_a (Fig. 27-(a)) and jump_b (Fig. 27-(b)), from S11-1\n")
     print("paper (hardware): 70 mm (jump_a) and 180 mm (jump_b).\n")
     print(
-        "| reading | pattern | jump height mm (COM rise) | clearance mm | horizontal mm | CPU s |"
+        "| reading | pattern | jump height mm (COM rise) | clearance mm | horizontal mm | "
+        "closest to centre mm | CPU s | notes |"
     )
-    print("|---|---|---|---|---|---|")
-    for name, extra in variants:
+    print("|---|---|---|---|---|---|---|---|")
+    jv = variants + (JUMP_VARIANTS[:1] if quick else JUMP_VARIANTS)
+    for name, extra in jv:
         for sc in ("a", "b"):
             r = run(SCENES / f"sphere-jump-{sc}.toml", *sets(*extra))
+            hub = r.get("min_hub_distance_mm")
+            hub_s = f"{hub:.1f}" if hub is not None else "-"
             if not r["valid"]:
-                print(f"| {name} | jump_{sc} | - | - | - | {r['cpu_s']:.1f} |")
+                print(
+                    f"| {name} | jump_{sc} | - | - | - | {hub_s} | {r['cpu_s']:.1f} | "
+                    f"{why_invalid(r)} |"
+                )
                 continue
             print(
                 f"| {name} | jump_{sc} | {r['jump_height_mm']:.1f} | {r['clearance_mm']:.1f} | "
-                f"{r['horizontal_mm']:.1f} | {r['cpu_s']:.1f} |"
+                f"{r['horizontal_mm']:.1f} | {hub_s} | {r['cpu_s']:.1f} | |"
             )
 
 
