@@ -91,6 +91,11 @@ def soak_lines(d: dict) -> list[str]:
     out.append(f"  noisy line {d['noisy_bytes']} bytes, {d['noisy_damaged']} damaged, "
                f"{d['noisy_uploads_ok']} uploads ok, {d['noisy_corrupt_accepted']} corrupt "
                f"accepted, host gave up {d.get('noisy_gave_up', 0)}")  # fmt: skip
+    if d.get("board") == "qemu" and "end_ticks_max" in d:
+        out.append(f"  table changes placed from their END windows {d['rtt_pinned_splits']} "
+                   f"(longest END {d['end_ticks_max']} ticks), tried over several grid ticks "
+                   f"{d['tried_splits']} (at most {d['placements_max']} coil states), "
+                   f"approximate {d['approx_table_splits']}, grid moves {d['grid_moves']}")  # fmt: skip
     if longest:
         out.append(f"  leak: {len(lives)} process lives, longest {longest['ticks'] / 36e6:.2f} h:"
                    f" RSS {longest['rss_first_kb']} -> {longest['rss_max_kb']} kB max, fds "
