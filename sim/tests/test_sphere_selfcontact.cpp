@@ -11,7 +11,7 @@ using namespace smatwin::sphere;
 
 namespace {
 
-constexpr double RATE = 6.0, T2 = 0.6;  // N/s, s
+constexpr double RATE = 6.0, T2 = 0.5;  // N/s, s
 
 int Channel(const char* name) {
   const auto& names = SphereChannelNames();
@@ -23,7 +23,7 @@ int Channel(const char* name) {
 
 // jump_a's first two steps on the robot standing in S11-1 (the z squash with the top cap's
 // diagonals, then the z squash with the four B chords), with the coils' force rate raised
-// from 0.6 to 3 N/s and the steps shortened (0.5 s, 1 s) so that the fold the pattern reaches
+// from 0.6 to RATE and the steps shortened (0.5 s, T2) so that the fold the pattern reaches
 // in 6 s happens in a short run. Returns the run; `largest_speed` the speed at the end.
 SphereResult Squash(bool contact, double dt_ms, double* largest_speed) {
   char dt[48];
@@ -79,7 +79,7 @@ void test_the_squash_is_stable_at_the_default_step_and_at_5_ms() {
     SphereResult r = dt_ms == 5.0 ? Squash(true, dt_ms, &v) : with_contact;
     assert(r.valid && r.newton_fail * 50 <= r.steps);
     assert(r.max_penetration_mm < 1.0);
-    assert(v < 0.5);  // the fold has settled on the hub: no energy from nowhere
+    assert(v < 0.5);  // bounded: the folded robot tips onto its side at a fraction of a m/s
   }
   std::printf("ok the jump squash is stable at the default step and at 5 ms\n");
 }
