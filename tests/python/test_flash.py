@@ -165,8 +165,12 @@ def test_ctrl_c_of_the_flash_command_exits_130_with_one_line(posix_board, tmp_pa
 
     t = tmp_path / "big.bin"
     t.write_bytes(max_table(9))
+    # A shell starts background jobs with SIGINT ignored, and Python then installs no
+    # KeyboardInterrupt handler: the child restores the terminal's default, as a user at a
+    # terminal has it, so the test does not depend on how the suite was started.
     code = (  # a slow link, so that the upload is surely in progress at the signal
-        "import sys, time\n"
+        "import signal, sys, time\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from smadrive.protocol import Link\n"
         "orig = Link.send\n"
         "def slow(self, wire):\n"
