@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "forces.hpp"
+#include "penalty.hpp"
 
 namespace smatwin {
 namespace {
@@ -28,19 +29,10 @@ ContactEval EvalContact(const TerrainDef& td, const Terrain& ter, const Vec2& x,
   if (depth <= 0.0) return c;
   c.touching = true;
   double drate = -v.dot(c.ts.n);
-  // Voigt normal force; within the first `smooth` of penetration the spring grows
-  // quadratically and the dashpot linearly (C1 at first touch: Newton does not cycle there).
-  double N;
-  const double ds = td.smooth;
-  if (depth < ds) {
-    N = td.k * depth * depth / (2 * ds) + td.b * drate * depth / ds;
-    c.dk = td.k * depth / ds + td.b * drate / ds;  // dN/d(depth)
-    c.db = td.b * depth / ds;                      // dN/d(depth rate)
-  } else {
-    N = td.k * (depth - 0.5 * ds) + td.b * drate;
-    c.dk = td.k;
-    c.db = td.b;
-  }
+  const Penalty pen = SmoothPenalty(td.k, td.b, td.smooth, depth, drate);
+  const double N = pen.N;
+  c.dk = pen.dk;
+  c.db = pen.db;
   c.normal_on = N > 0.0;
   c.N = std::max(N, 0.0);
   if (!friction || c.N == 0.0) return c;

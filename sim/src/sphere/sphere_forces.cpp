@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "penalty.hpp"
 #include "sphere/sphere_hinge.hpp"
 #include "sphere/sphere_model.hpp"
 
@@ -125,17 +126,10 @@ Contact3 EvalContact(const SphereModel& m, const Vec3& x, const Vec3& v, const A
   if (depth <= 0.0) return c;
   c.touching = true;
   const double drate = -v.dot(m.gn);
-  const double ds = td.smooth;
-  double N;
-  if (depth < ds) {  // C1 onset, as the planar twin (docs/model.md, Contact)
-    N = td.k * depth * depth / (2 * ds) + td.b * drate * depth / ds;
-    c.dk = td.k * depth / ds + td.b * drate / ds;
-    c.db = td.b * depth / ds;
-  } else {
-    N = td.k * (depth - 0.5 * ds) + td.b * drate;
-    c.dk = td.k;
-    c.db = td.b;
-  }
+  const Penalty pen = SmoothPenalty(td.k, td.b, td.smooth, depth, drate);
+  const double N = pen.N;
+  c.dk = pen.dk;
+  c.db = pen.db;
   c.normal_on = N > 0.0;
   c.N = std::max(N, 0.0);
   if (!friction || c.N == 0.0) return c;

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "penalty.hpp"
 #include "sphere/sphere_model.hpp"
 
 namespace smatwin {
@@ -11,25 +12,9 @@ namespace {
 // Normal force of a penetration `depth` >= 0 at penetration rate `rate`, with the ground's C1
 // onset (docs/model.md, Contact) so that Newton sees no kink at first touch; dk, db: its
 // derivatives by depth and rate. Never pulls.
-struct Push {
-  double N = 0, dk = 0, db = 0;
-};
-Push PushForce(const SelfContactDef& c, double depth, double rate) {
-  Push p;
-  const double ds = c.smooth;
-  double N;
-  if (depth < ds) {
-    N = c.k * depth * depth / (2 * ds) + c.b * rate * depth / ds;
-    p.dk = c.k * depth / ds + c.b * rate / ds;
-    p.db = c.b * depth / ds;
-  } else {
-    N = c.k * (depth - 0.5 * ds) + c.b * rate;
-    p.dk = c.k;
-    p.db = c.b;
-  }
-  if (N <= 0.0) return Push();
-  p.N = N;
-  return p;
+Penalty PushForce(const SelfContactDef& c, double depth, double rate) {
+  const Penalty p = SmoothPenalty(c.k, c.b, c.smooth, depth, rate);
+  return p.N > 0.0 ? p : Penalty();
 }
 
 }  // namespace
@@ -83,7 +68,7 @@ void RingRingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForc
     const double l = std::sqrt(l2);
     if (l < 1e-9) continue;
     const Vec3 e = d / l;
-    const Push ps = PushForce(c, g0 - l, -(P3(v, p) - P3(v, r)).dot(e));
+    const Penalty ps = PushForce(c, g0 - l, -(P3(v, p) - P3(v, r)).dot(e));
     if (ps.N == 0.0) continue;
     ++out.self_contacts;
     out.modes = out.modes * 1000037u + static_cast<uint64_t>(p * m.n_shell + r + 11);
@@ -117,7 +102,7 @@ void SelfContactForces(const SphereModel& m, const Vec& q, const Vec& v, SphereF
     const double r = std::sqrt(r2);
     if (r < 1e-9) continue;  // exactly at the centre: no direction to push (never reached)
     const Vec3 e = d / r;
-    const Push ps = PushForce(c, r0 - r, -(P3(v, p) - vc).dot(e));
+    const Penalty ps = PushForce(c, r0 - r, -(P3(v, p) - vc).dot(e));
     if (ps.N == 0.0) continue;
     ++out.self_contacts;
     out.modes = out.modes * 1000033u + static_cast<uint64_t>(p + 7);
