@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "edges.hpp"
+#include "json_out.hpp"
 #include "scene.hpp"
 #include "serve.hpp"
 #include "sim.hpp"
@@ -32,26 +33,6 @@ const char* kReplayUsage =
 namespace {
 
 constexpr int kExitMismatch = 3;
-
-std::string Num(double x) {
-  if (!std::isfinite(x)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.9g", x);
-  return b;
-}
-
-std::string Str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\')
-      o += '\\', o += c;
-    else if (static_cast<unsigned char>(c) < 0x20)
-      o += ' ';
-    else
-      o += c;
-  }
-  return o + "\"";
-}
 
 std::string EdgeJson(const Edge& e) {
   return "{\"tick\": " + std::to_string(e.tick) + ", \"channel\": " + std::to_string(e.channel) +
@@ -277,13 +258,13 @@ int ReplayMain(const std::vector<std::string>& args) {
   const char* mode_name = d.cut ? "cut" : "natural";
   if (json) {
     std::ostringstream o;
-    auto metric = [&](double x) { return r.valid ? Num(x) : std::string("null"); };
-    o << "{\"scene\": " << Str(sc.name.empty() ? sc.path : sc.name)
-      << ", \"table\": " << Str(table_path) << ", \"pattern\": " << Str(pattern)
-      << ", \"table_crc\": \"" << crc << "\", \"edges\": " << Str(edges_path)
-      << ", \"format\": " << Str(rec.format) << ", \"board\": " << Str(rec.board)
-      << ", \"start_tick\": " << start << ", \"start_from\": " << Str(start_from)
-      << ", \"end_tick\": " << end << ", \"end\": " << Str(mode_name)
+    auto metric = [&](double x) { return r.valid ? JsonNum(x) : std::string("null"); };
+    o << "{\"scene\": " << JsonStr(sc.name.empty() ? sc.path : sc.name)
+      << ", \"table\": " << JsonStr(table_path) << ", \"pattern\": " << JsonStr(pattern)
+      << ", \"table_crc\": \"" << crc << "\", \"edges\": " << JsonStr(edges_path)
+      << ", \"format\": " << JsonStr(rec.format) << ", \"board\": " << JsonStr(rec.board)
+      << ", \"start_tick\": " << start << ", \"start_from\": " << JsonStr(start_from)
+      << ", \"end_tick\": " << end << ", \"end\": " << JsonStr(mode_name)
       << ", \"match\": " << (d.match ? "true" : "false") << ", \"edges_seen\": " << seen_n
       << ", \"edges_expected\": " << exp_n << ", \"edges_matched\": " << d.compared;
     if (d.match) {
@@ -292,18 +273,19 @@ int ReplayMain(const std::vector<std::string>& args) {
       o << ", \"first_mismatch\": {\"index\": " << d.index
         << ", \"expected\": " << (d.has_expected ? EdgeJson(d.expected) : "null")
         << ", \"seen\": " << (d.has_seen ? EdgeJson(d.seen) : "null")
-        << ", \"message\": " << Str(d.Message()) << "}";
+        << ", \"message\": " << JsonStr(d.Message()) << "}";
     }
     o << ", \"valid\": " << (r.valid ? "true" : "false")
       << ", \"distance_mm\": " << metric(r.distance_mm) << ", \"climb_mm\": " << metric(r.climb_mm)
       << ", \"rise_mm\": " << metric(r.rise_mm)
       << ", \"jump_height_mm\": " << metric(r.jump_height_mm)
-      << ", \"clearance_mm\": " << metric(r.clearance_mm) << ", \"sim_s\": " << Num(r.sim_s)
-      << ", \"wall_s\": " << Num(r.wall_s) << ", \"steps\": " << r.steps << ", \"com_start_mm\": ["
-      << Num(1e3 * r.com_start[0]) << ", " << Num(1e3 * r.com_start[1]) << "], \"com_end_mm\": ["
-      << Num(1e3 * r.com_end[0]) << ", " << Num(1e3 * r.com_end[1])
-      << "], \"max_coil_force_mN\": " << Num(r.max_coil_force_mN) << ", \"warnings\": [";
-    for (size_t i = 0; i < warnings.size(); ++i) o << (i ? ", " : "") << Str(warnings[i]);
+      << ", \"clearance_mm\": " << metric(r.clearance_mm) << ", \"sim_s\": " << JsonNum(r.sim_s)
+      << ", \"wall_s\": " << JsonNum(r.wall_s) << ", \"steps\": " << r.steps
+      << ", \"com_start_mm\": [" << JsonNum(1e3 * r.com_start[0]) << ", "
+      << JsonNum(1e3 * r.com_start[1]) << "], \"com_end_mm\": [" << JsonNum(1e3 * r.com_end[0])
+      << ", " << JsonNum(1e3 * r.com_end[1])
+      << "], \"max_coil_force_mN\": " << JsonNum(r.max_coil_force_mN) << ", \"warnings\": [";
+    for (size_t i = 0; i < warnings.size(); ++i) o << (i ? ", " : "") << JsonStr(warnings[i]);
     o << "]}";
     std::printf("%s\n", o.str().c_str());
   } else {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "json_out.hpp"
 #include "npy.hpp"
 #include "scene.hpp"
 #include "serve.hpp"
@@ -44,37 +45,9 @@ const char* kUsage =
     "       smatwin replay --table T.bin --pattern NAME --edges FILE ...   check and\n"
     "                                   predict recorded edges (smatwin serve|replay --help)\n";
 
-std::string JsonStr(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\')
-      o += '\\', o += c;
-    else if (c == '\n')
-      o += "\\n";
-    else if (static_cast<unsigned char>(c) < 0x20)
-      o += ' ';
-    else
-      o += c;
-  }
-  return o + "\"";
-}
-
-std::string Num(double x) {
-  if (!std::isfinite(x)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.9g", x);
-  return b;
-}
-
-std::string Arr(const std::vector<double>& v, double scale = 1.0) {
-  std::string o = "[";
-  for (size_t i = 0; i < v.size(); ++i) o += (i ? ", " : "") + Num(v[i] * scale);
-  return o + "]";
-}
-
 std::string ResultJson(const SceneDef& sc, const Simulator& sim, const RunResult& r) {
   std::ostringstream o;
-  auto metric = [&](double x) { return r.valid ? Num(x) : std::string("null"); };
+  auto metric = [&](double x) { return r.valid ? JsonNum(x) : std::string("null"); };
   o << "{\"scene\": " << JsonStr(sc.name.empty() ? sc.path : sc.name)
     << ", \"table\": " << JsonStr(sim.table_path())
     << ", \"pattern\": " << JsonStr(sc.drive.pattern);
@@ -82,26 +55,27 @@ std::string ResultJson(const SceneDef& sc, const Simulator& sim, const RunResult
   std::snprintf(crc, sizeof crc, "0x%08X", r.table_crc);
   o << ", \"table_crc\": \"" << crc << "\"";
   o << ", \"integrator\": \"" << IntegratorName(sc.options.integrator)
-    << "\", \"dt_s\": " << Num(sc.options.dt) << ", \"fidelity\": \""
+    << "\", \"dt_s\": " << JsonNum(sc.options.dt) << ", \"fidelity\": \""
     << FidelityName(sc.options.fidelity) << "\"";
   o << ", \"valid\": " << (r.valid ? "true" : "false");
   o << ", \"distance_mm\": " << metric(r.distance_mm) << ", \"climb_mm\": " << metric(r.climb_mm)
     << ", \"rise_mm\": " << metric(r.rise_mm)
     << ", \"jump_height_mm\": " << metric(r.jump_height_mm)
     << ", \"clearance_mm\": " << metric(r.clearance_mm);
-  o << ", \"sim_s\": " << Num(r.sim_s) << ", \"wall_s\": " << Num(r.wall_s)
+  o << ", \"sim_s\": " << JsonNum(r.sim_s) << ", \"wall_s\": " << JsonNum(r.wall_s)
     << ", \"steps\": " << r.steps << ", \"newton_iters\": " << r.newton_iters
     << ", \"force_evals\": " << r.force_evals << ", \"factorizations\": " << r.factorizations
     << ", \"step_splits\": " << r.step_splits;
   o << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
     << ", \"chord\": " << (r.chord ? "true" : "false")
-    << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
-    << ", \"max_coil_force_mN\": " << Num(r.max_coil_force_mN);
-  o << ", \"com_start_mm\": [" << Num(1e3 * r.com_start[0]) << ", " << Num(1e3 * r.com_start[1])
-    << "], \"com_end_mm\": [" << Num(1e3 * r.com_end[0]) << ", " << Num(1e3 * r.com_end[1]) << "]";
-  o << ", \"coil_length_mm\": " << Arr(r.coil_len_end, 1e3)
-    << ", \"coil_natural_mm\": " << Arr(r.coil_len_natural, 1e3)
-    << ", \"coil_tension_mN\": " << Arr(r.coil_tension_end, 1e3);
+    << ", \"max_penetration_mm\": " << JsonNum(r.max_penetration_mm)
+    << ", \"max_coil_force_mN\": " << JsonNum(r.max_coil_force_mN);
+  o << ", \"com_start_mm\": [" << JsonNum(1e3 * r.com_start[0]) << ", "
+    << JsonNum(1e3 * r.com_start[1]) << "], \"com_end_mm\": [" << JsonNum(1e3 * r.com_end[0])
+    << ", " << JsonNum(1e3 * r.com_end[1]) << "]";
+  o << ", \"coil_length_mm\": " << JsonArr(r.coil_len_end, 1e3)
+    << ", \"coil_natural_mm\": " << JsonArr(r.coil_len_natural, 1e3)
+    << ", \"coil_tension_mN\": " << JsonArr(r.coil_tension_end, 1e3);
   std::vector<double> t, ek, eg, ee, et;
   for (const EnergySample& e : r.energy) {
     t.push_back(e.t);
@@ -110,9 +84,9 @@ std::string ResultJson(const SceneDef& sc, const Simulator& sim, const RunResult
     ee.push_back(e.elastic);
     et.push_back(e.kinetic + e.gravity + e.elastic);
   }
-  o << ", \"energy\": {\"t_s\": " << Arr(t) << ", \"kinetic_mJ\": " << Arr(ek, 1e3)
-    << ", \"gravity_mJ\": " << Arr(eg, 1e3) << ", \"elastic_mJ\": " << Arr(ee, 1e3)
-    << ", \"total_mJ\": " << Arr(et, 1e3) << "}";
+  o << ", \"energy\": {\"t_s\": " << JsonArr(t) << ", \"kinetic_mJ\": " << JsonArr(ek, 1e3)
+    << ", \"gravity_mJ\": " << JsonArr(eg, 1e3) << ", \"elastic_mJ\": " << JsonArr(ee, 1e3)
+    << ", \"total_mJ\": " << JsonArr(et, 1e3) << "}";
   o << ", \"warnings\": [";
   for (size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << JsonStr(r.warnings[i]);
   o << "]}";
@@ -239,10 +213,11 @@ int main(int argc, char** argv) {
           ++invalid;
         else
           d.push_back(r.distance_mm), jh.push_back(r.jump_height_mm);
-        runs += std::string(k ? ", " : "") + "{\"angle_deg\": " + Num(s2.init.angle * 180 / M_PI) +
-                ", \"settle_s\": " + Num(s2.drive.settle) +
-                ", \"distance_mm\": " + (r.valid ? Num(r.distance_mm) : "null") +
-                ", \"jump_height_mm\": " + (r.valid ? Num(r.jump_height_mm) : "null") + "}";
+        runs += std::string(k ? ", " : "") +
+                "{\"angle_deg\": " + JsonNum(s2.init.angle * 180 / M_PI) +
+                ", \"settle_s\": " + JsonNum(s2.drive.settle) +
+                ", \"distance_mm\": " + (r.valid ? JsonNum(r.distance_mm) : "null") +
+                ", \"jump_height_mm\": " + (r.valid ? JsonNum(r.jump_height_mm) : "null") + "}";
       }
       runs += "]";
       auto stats = [](const std::vector<double>& v) {
@@ -253,13 +228,13 @@ int main(int argc, char** argv) {
         double var = 0;
         for (double x : v) var += (x - mean) * (x - mean);
         double sd = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
-        return "{\"mean\": " + Num(mean) + ", \"std\": " + Num(sd) + ", \"min\": " + Num(mn) +
-               ", \"max\": " + Num(mx) + "}";
+        return "{\"mean\": " + JsonNum(mean) + ", \"std\": " + JsonNum(sd) +
+               ", \"min\": " + JsonNum(mn) + ", \"max\": " + JsonNum(mx) + "}";
       };
       std::printf(
           "{\"scene\": %s, \"n\": %d, \"invalid\": %d, \"wall_s\": %s, "
           "\"distance_mm\": %s, \"jump_height_mm\": %s, \"runs\": %s}\n",
-          JsonStr(a.scene).c_str(), a.n, invalid, Num(wall).c_str(), stats(d).c_str(),
+          JsonStr(a.scene).c_str(), a.n, invalid, JsonNum(wall).c_str(), stats(d).c_str(),
           stats(jh).c_str(), runs.c_str());
       return 0;
     }

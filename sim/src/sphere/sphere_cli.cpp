@@ -6,48 +6,21 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "json_out.hpp"
 #include "npy.hpp"
 
 namespace smatwin {
 namespace sphere {
 namespace {
 
-std::string Str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\')
-      o += '\\', o += c;
-    else if (static_cast<unsigned char>(c) < 0x20)
-      o += ' ';
-    else
-      o += c;
-  }
-  return o + "\"";
-}
-
-std::string Num(double x) {
-  if (!std::isfinite(x)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.9g", x);
-  return b;
-}
-
-std::string Arr(const double* v, size_t n, double scale = 1.0) {
-  std::string o = "[";
-  for (size_t i = 0; i < n; ++i) o += (i ? ", " : "") + Num(v[i] * scale);
-  return o + "]";
-}
-std::string Arr(const std::vector<double>& v, double scale = 1.0) {
-  return Arr(v.data(), v.size(), scale);
-}
-
 std::string PoseJson(const Pose& p) {
   std::ostringstream o;
-  o << "{\"octant\": " << Str(OctantName(p.octant))
+  o << "{\"octant\": " << JsonStr(OctantName(p.octant))
     << ", \"three_point\": " << (p.three_point ? "true" : "false") << ", \"quaternion_wxyz\": ["
-    << Num(p.q.w()) << ", " << Num(p.q.x()) << ", " << Num(p.q.y()) << ", " << Num(p.q.z())
-    << "], \"down_body\": " << Arr(p.down_body.data(), 3) << ", \"contacts\": [";
-  for (size_t i = 0; i < p.contacts.size(); ++i) o << (i ? ", " : "") << Str(p.contacts[i]);
+    << JsonNum(p.q.w()) << ", " << JsonNum(p.q.x()) << ", " << JsonNum(p.q.y()) << ", "
+    << JsonNum(p.q.z()) << "], \"down_body\": " << JsonArr(p.down_body.data(), 3)
+    << ", \"contacts\": [";
+  for (size_t i = 0; i < p.contacts.size(); ++i) o << (i ? ", " : "") << JsonStr(p.contacts[i]);
   o << "], \"contact_particles\": " << p.contact_particles << "}";
   return o.str();
 }
@@ -64,51 +37,51 @@ double Quantity(const std::string& flag, const std::string& v, const std::string
 std::string SphereResultJson(const SphereScene& sc, const std::string& table,
                              const SphereResult& r) {
   std::ostringstream o;
-  auto metric = [&](double x) { return r.valid ? Num(x) : std::string("null"); };
+  auto metric = [&](double x) { return r.valid ? JsonNum(x) : std::string("null"); };
   char crc[16];
   std::snprintf(crc, sizeof crc, "0x%08X", r.table_crc);
-  o << "{\"scene\": " << Str(sc.name.empty() ? sc.path : sc.name) << ", \"robot\": \"sphere\""
-    << ", \"table\": " << Str(table) << ", \"pattern\": " << Str(sc.drive.pattern)
+  o << "{\"scene\": " << JsonStr(sc.name.empty() ? sc.path : sc.name) << ", \"robot\": \"sphere\""
+    << ", \"table\": " << JsonStr(table) << ", \"pattern\": " << JsonStr(sc.drive.pattern)
     << ", \"table_crc\": \"" << crc << "\", \"integrator\": \""
     << (sc.bdf2 ? "bdf2" : IntegratorName(sc.options.integrator))
-    << "\", \"dt_s\": " << Num(sc.options.dt) << ", \"fidelity\": \""
+    << "\", \"dt_s\": " << JsonNum(sc.options.dt) << ", \"fidelity\": \""
     << FidelityName(sc.options.fidelity) << "\"";
   o << ", \"valid\": " << (r.valid ? "true" : "false")
     << ", \"distance_mm\": " << metric(r.distance_mm)
     << ", \"horizontal_mm\": " << metric(r.horizontal_mm)
-    << ", \"displacement_mm\": " << (r.valid ? Arr(r.disp_mm, 3) : "null")
+    << ", \"displacement_mm\": " << (r.valid ? JsonArr(r.disp_mm, 3) : "null")
     << ", \"climb_mm\": " << metric(r.climb_mm) << ", \"rise_mm\": " << metric(r.rise_mm)
     << ", \"jump_height_mm\": " << metric(r.jump_height_mm)
     << ", \"clearance_mm\": " << metric(r.clearance_mm);
-  o << ", \"octant_start\": " << Str(OctantName(r.start.octant))
-    << ", \"octant_end\": " << Str(OctantName(r.end.octant))
+  o << ", \"octant_start\": " << JsonStr(OctantName(r.start.octant))
+    << ", \"octant_end\": " << JsonStr(OctantName(r.end.octant))
     << ", \"three_point_start\": " << (r.start.three_point ? "true" : "false")
     << ", \"three_point_end\": " << (r.end.three_point ? "true" : "false")
     << ", \"rotation_deg\": " << metric(r.rotation_deg) << ", \"pose_start\": " << PoseJson(r.start)
     << ", \"pose_end\": " << PoseJson(r.end);
-  o << ", \"sim_s\": " << Num(r.sim_s) << ", \"wall_s\": " << Num(r.wall_s)
-    << ", \"cpu_s\": " << Num(r.cpu_s) << ", \"steps\": " << r.steps
+  o << ", \"sim_s\": " << JsonNum(r.sim_s) << ", \"wall_s\": " << JsonNum(r.wall_s)
+    << ", \"cpu_s\": " << JsonNum(r.cpu_s) << ", \"steps\": " << r.steps
     << ", \"newton_iters\": " << r.newton_iters << ", \"force_evals\": " << r.force_evals
     << ", \"factorizations\": " << r.factorizations << ", \"step_splits\": " << r.step_splits
     << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
-    << ", \"max_penetration_mm\": " << Num(r.max_penetration_mm)
-    << ", \"min_hub_distance_mm\": " << Num(r.min_hub_distance_mm) << ", \"min_ring_gap_mm\": "
-    << (r.min_ring_gap_mm < 1e8 ? Num(r.min_ring_gap_mm) : std::string("null"))
-    << ", \"max_coil_force_mN\": " << Num(r.max_coil_force_mN)
-    << ", \"com_start_mm\": " << Arr(r.com_start, 3, 1e3)
-    << ", \"com_end_mm\": " << Arr(r.com_end, 3, 1e3)
-    << ", \"coil_length_mm\": " << Arr(r.coil_len_end, 1e3)
-    << ", \"coil_natural_mm\": " << Arr(r.coil_len_natural, 1e3);
+    << ", \"max_penetration_mm\": " << JsonNum(r.max_penetration_mm)
+    << ", \"min_hub_distance_mm\": " << JsonNum(r.min_hub_distance_mm) << ", \"min_ring_gap_mm\": "
+    << (r.min_ring_gap_mm < 1e8 ? JsonNum(r.min_ring_gap_mm) : std::string("null"))
+    << ", \"max_coil_force_mN\": " << JsonNum(r.max_coil_force_mN)
+    << ", \"com_start_mm\": " << JsonArr(r.com_start, 3, 1e3)
+    << ", \"com_end_mm\": " << JsonArr(r.com_end, 3, 1e3)
+    << ", \"coil_length_mm\": " << JsonArr(r.coil_len_end, 1e3)
+    << ", \"coil_natural_mm\": " << JsonArr(r.coil_len_natural, 1e3);
   std::vector<double> tot;
   for (size_t i = 0; i < r.energy_t.size(); ++i)
     tot.push_back(r.energy_kinetic[i] + r.energy_gravity[i] + r.energy_elastic[i]);
-  o << ", \"energy\": {\"t_s\": " << Arr(r.energy_t)
-    << ", \"kinetic_mJ\": " << Arr(r.energy_kinetic, 1e3)
-    << ", \"gravity_mJ\": " << Arr(r.energy_gravity, 1e3)
-    << ", \"elastic_mJ\": " << Arr(r.energy_elastic, 1e3) << ", \"total_mJ\": " << Arr(tot, 1e3)
-    << "}";
+  o << ", \"energy\": {\"t_s\": " << JsonArr(r.energy_t)
+    << ", \"kinetic_mJ\": " << JsonArr(r.energy_kinetic, 1e3)
+    << ", \"gravity_mJ\": " << JsonArr(r.energy_gravity, 1e3)
+    << ", \"elastic_mJ\": " << JsonArr(r.energy_elastic, 1e3)
+    << ", \"total_mJ\": " << JsonArr(tot, 1e3) << "}";
   o << ", \"warnings\": [";
-  for (size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << Str(r.warnings[i]);
+  for (size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << JsonStr(r.warnings[i]);
   o << "]}";
   return o.str();
 }
@@ -152,7 +125,7 @@ int SphereMain(const CliArgs& a) {
     ldl.Analyze(m.jac);
     std::string wiring;
     for (const SphereCoil& c : m.coils)
-      wiring += (wiring.empty() ? "" : ", ") + Str(c.name) + ": " + std::to_string(c.channel);
+      wiring += (wiring.empty() ? "" : ", ") + JsonStr(c.name) + ": " + std::to_string(c.channel);
     std::printf(
         "{\"scene\": %s, \"robot\": \"sphere\", \"table\": %s, \"particles\": %d, "
         "\"shell_particles\": %d, \"segments\": %zu, \"coils\": %zu, \"mass_g\": %s, "
@@ -160,11 +133,12 @@ int SphereMain(const CliArgs& a) {
         "\"k_in_N_m_per_rad\": %s, \"k_out_N_m_per_rad\": %s, \"EI_in_N_m2\": %s, "
         "\"EI_out_N_m2\": %s, \"GJ_N_m2\": %s, \"nnz_jacobian\": %zu, \"nnz_factor\": %d, "
         "\"channel_of_coil\": {%s}}\n",
-        Str(a.scene).c_str(), Str(sim.table_path()).c_str(), m.n, m.n_shell, m.segs.size(),
-        m.coils.size(), Num(1e3 * mt).c_str(), Num(1e3 * m.strip_width).c_str(),
-        Num(1e3 * sc.rings.thickness).c_str(), Num(m.k_stretch).c_str(), Num(m.k_in).c_str(),
-        Num(m.k_out).c_str(), Num(m.ei_in).c_str(), Num(m.ei_out).c_str(), Num(m.gj).c_str(),
-        m.jac.x.size(), ldl.nnz_l(), wiring.c_str());
+        JsonStr(a.scene).c_str(), JsonStr(sim.table_path()).c_str(), m.n, m.n_shell, m.segs.size(),
+        m.coils.size(), JsonNum(1e3 * mt).c_str(), JsonNum(1e3 * m.strip_width).c_str(),
+        JsonNum(1e3 * sc.rings.thickness).c_str(), JsonNum(m.k_stretch).c_str(),
+        JsonNum(m.k_in).c_str(), JsonNum(m.k_out).c_str(), JsonNum(m.ei_in).c_str(),
+        JsonNum(m.ei_out).c_str(), JsonNum(m.gj).c_str(), m.jac.x.size(), ldl.nnz_l(),
+        wiring.c_str());
     return 0;
   }
   if (a.cmd == "run") {
@@ -196,11 +170,11 @@ int SphereMain(const CliArgs& a) {
         ++invalid;
       else
         d.push_back(r.distance_mm), jh.push_back(r.jump_height_mm);
-      runs += std::string(k ? ", " : "") + "{\"yaw_deg\": " + Num(s2.robot.yaw * 180 / M_PI) +
-              ", \"settle_s\": " + Num(s2.drive.settle) +
-              ", \"distance_mm\": " + (r.valid ? Num(r.distance_mm) : "null") +
-              ", \"jump_height_mm\": " + (r.valid ? Num(r.jump_height_mm) : "null") +
-              ", \"octant_end\": " + Str(OctantName(r.end.octant)) + "}";
+      runs += std::string(k ? ", " : "") + "{\"yaw_deg\": " + JsonNum(s2.robot.yaw * 180 / M_PI) +
+              ", \"settle_s\": " + JsonNum(s2.drive.settle) +
+              ", \"distance_mm\": " + (r.valid ? JsonNum(r.distance_mm) : "null") +
+              ", \"jump_height_mm\": " + (r.valid ? JsonNum(r.jump_height_mm) : "null") +
+              ", \"octant_end\": " + JsonStr(OctantName(r.end.octant)) + "}";
     }
     runs += "]";
     auto stats = [](const std::vector<double>& v) {
@@ -211,14 +185,14 @@ int SphereMain(const CliArgs& a) {
       double var = 0;
       for (double x : v) var += (x - mean) * (x - mean);
       const double sd = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
-      return "{\"mean\": " + Num(mean) + ", \"std\": " + Num(sd) + ", \"min\": " + Num(mn) +
-             ", \"max\": " + Num(mx) + "}";
+      return "{\"mean\": " + JsonNum(mean) + ", \"std\": " + JsonNum(sd) +
+             ", \"min\": " + JsonNum(mn) + ", \"max\": " + JsonNum(mx) + "}";
     };
     std::printf(
         "{\"scene\": %s, \"robot\": \"sphere\", \"n\": %d, \"invalid\": %d, \"wall_s\": %s, "
         "\"distance_mm\": %s, \"jump_height_mm\": %s, \"runs\": %s}\n",
-        Str(a.scene).c_str(), a.n, invalid, Num(wall).c_str(), stats(d).c_str(), stats(jh).c_str(),
-        runs.c_str());
+        JsonStr(a.scene).c_str(), a.n, invalid, JsonNum(wall).c_str(), stats(d).c_str(),
+        stats(jh).c_str(), runs.c_str());
     return 0;
   }
   throw std::runtime_error("unknown command " + a.cmd);
