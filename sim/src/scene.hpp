@@ -141,6 +141,12 @@ SceneDef LoadScene(const std::string& path, const std::vector<std::string>& over
 // cold, active, d_on, d_off, f_max), read onto *co; shared by the planar and the sphere scenes.
 class SceneReader;
 void ReadCoilLaw(SceneReader& r, CoilDef* co);
+// The ground's contact keys ([terrain] k, b, mu_static, mu_kinetic, k_tangent, b_tangent,
+// smooth), the [drive] keys, and the run's guard and output keys ([options] gravity,
+// friction, guard, max_penetration, max_speed, traj_interval, settle_drag): both scenes.
+void ReadGroundContact(SceneReader& r, TerrainDef* te);
+void ReadDrive(SceneReader& r, const std::string& path, DriveDef* dr);
+void ReadRunOptions(SceneReader& r, OptionsDef* op);
 
 // "1 ms" -> seconds and friends (scene_reader.cpp). `dim` is one of the dimensions there;
 // *ok says whether text was a finite number, one space and a unit of that dimension.

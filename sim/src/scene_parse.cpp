@@ -86,6 +86,40 @@ void ReadCoilLaw(SceneReader& r, CoilDef* def) {
   r.Quantity("coils.f_max", "force", &co.f_max, 0.0, 1e3);
 }
 
+void ReadGroundContact(SceneReader& r, TerrainDef* def) {
+  TerrainDef& te = *def;
+  r.Quantity("terrain.k", "stiffness", &te.k, 1.0, 1e8);
+  r.Quantity("terrain.b", "damping", &te.b, 0.0, 1e5);
+  r.Number("terrain.mu_static", &te.mu_static, 0.0, 10.0);
+  r.Number("terrain.mu_kinetic", &te.mu_kinetic, 0.0, 10.0);
+  r.Quantity("terrain.k_tangent", "stiffness", &te.k_tangent, 1.0, 1e8);
+  r.Quantity("terrain.b_tangent", "damping", &te.b_tangent, 0.0, 1e5);
+  r.Quantity("terrain.smooth", "length", &te.smooth, 0.0, 1e-2);
+  if (te.mu_kinetic > te.mu_static)
+    r.Fail("terrain.mu_kinetic", "must not exceed terrain.mu_static");
+}
+
+void ReadDrive(SceneReader& r, const std::string& path, DriveDef* def) {
+  DriveDef& dr = *def;
+  if (!r.String("drive.table", &dr.table))
+    throw std::runtime_error(path + ": drive.table: missing (a compiled v1 table, .bin)");
+  if (!r.String("drive.pattern", &dr.pattern))
+    throw std::runtime_error(path + ": drive.pattern: missing (a pattern name in the table)");
+  r.Quantity("drive.settle", "time", &dr.settle, 0.0, 100.0);
+  r.Quantity("drive.duration", "time", &dr.duration, 1e-3, 1e5);
+}
+
+void ReadRunOptions(SceneReader& r, OptionsDef* def) {
+  OptionsDef& op = *def;
+  r.Quantity("options.gravity", "accel", &op.gravity, 0.0, 100.0);
+  r.Bool("options.friction", &op.friction);
+  r.Bool("options.guard", &op.guard);
+  r.Quantity("options.max_penetration", "length", &op.max_penetration, 1e-6, 1.0);
+  r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
+  r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
+  r.Quantity("options.settle_drag", "rate", &op.settle_drag, 0.0, 1e4);
+}
+
 SceneDef ParseScene(const std::string& text, const std::string& path,
                     const std::vector<std::string>& overrides) {
   TomlDoc doc = ReadSceneDoc(text, path, overrides);
@@ -134,27 +168,14 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   r.QuantityArray("terrain.profile", "length", &te.profile);
   r.Quantity("terrain.profile_x0", "length", &te.profile_x0, -10.0, 10.0);
   r.Quantity("terrain.profile_dx", "length", &te.profile_dx, 1e-4, 1.0);
-  r.Quantity("terrain.k", "stiffness", &te.k, 1.0, 1e8);
-  r.Quantity("terrain.b", "damping", &te.b, 0.0, 1e5);
-  r.Number("terrain.mu_static", &te.mu_static, 0.0, 10.0);
-  r.Number("terrain.mu_kinetic", &te.mu_kinetic, 0.0, 10.0);
-  r.Quantity("terrain.k_tangent", "stiffness", &te.k_tangent, 1.0, 1e8);
-  r.Quantity("terrain.b_tangent", "damping", &te.b_tangent, 0.0, 1e5);
-  r.Quantity("terrain.smooth", "length", &te.smooth, 0.0, 1e-2);
-  if (te.mu_kinetic > te.mu_static)
-    r.Fail("terrain.mu_kinetic", "must not exceed terrain.mu_static");
+  ReadGroundContact(r, &te);
   if (te.kind == TerrainKind::kSlope && !doc.has("terrain.slope"))
     r.Fail("terrain.kind", "slope terrain needs terrain.slope");
   if (te.kind == TerrainKind::kRough && te.profile.size() < 2)
     r.Fail("terrain.kind", "rough terrain needs terrain.profile with at least 2 heights");
 
   DriveDef& dr = sc.drive;
-  if (!r.String("drive.table", &dr.table))
-    throw std::runtime_error(path + ": drive.table: missing (a compiled v1 table, .bin)");
-  if (!r.String("drive.pattern", &dr.pattern))
-    throw std::runtime_error(path + ": drive.pattern: missing (a pattern name in the table)");
-  r.Quantity("drive.settle", "time", &dr.settle, 0.0, 100.0);
-  r.Quantity("drive.duration", "time", &dr.duration, 1e-3, 1e5);
+  ReadDrive(r, path, &dr);
 
   OptionsDef& op = sc.options;
   std::string s;
@@ -172,13 +193,7 @@ SceneDef ParseScene(const std::string& text, const std::string& path,
   if (r.String("options.fidelity", &s) && !ParseFidelity(s, &op.fidelity))
     r.Fail("options.fidelity",
            "expected \"full\", \"pwm_average\" or \"lumped\", got \"" + s + "\"");
-  r.Quantity("options.gravity", "accel", &op.gravity, 0.0, 100.0);
-  r.Bool("options.friction", &op.friction);
-  r.Bool("options.guard", &op.guard);
-  r.Quantity("options.max_penetration", "length", &op.max_penetration, 1e-6, 1.0);
-  r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
-  r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
-  r.Quantity("options.settle_drag", "rate", &op.settle_drag, 0.0, 1e4);
+  ReadRunOptions(r, &op);
   if (r.String("options.stretch", &s) && !ParseStretch(s, &op.stretch))
     r.Fail("options.stretch", "expected \"spring\" or \"constraint\", got \"" + s + "\"");
   r.Quantity("options.constraint_tol", "length", &op.constraint_tol, 1e-15, 1e-3);

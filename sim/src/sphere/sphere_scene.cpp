@@ -122,27 +122,14 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
              "expected flat or slope (the sphere's ground is a plane), got \"" + s + "\"");
   }
   r.Quantity("terrain.slope", "angle", &te.slope, -1.2, 1.2);
-  r.Quantity("terrain.k", "stiffness", &te.k, 1.0, 1e8);
-  r.Quantity("terrain.b", "damping", &te.b, 0.0, 1e5);
-  r.Number("terrain.mu_static", &te.mu_static, 0.0, 10.0);
-  r.Number("terrain.mu_kinetic", &te.mu_kinetic, 0.0, 10.0);
-  r.Quantity("terrain.k_tangent", "stiffness", &te.k_tangent, 1.0, 1e8);
-  r.Quantity("terrain.b_tangent", "damping", &te.b_tangent, 0.0, 1e5);
-  r.Quantity("terrain.smooth", "length", &te.smooth, 0.0, 1e-2);
-  if (te.mu_kinetic > te.mu_static)
-    r.Fail("terrain.mu_kinetic", "must not exceed terrain.mu_static");
+  ReadGroundContact(r, &te);  // the planar ground's keys (scene_parse.cpp)
   if (te.kind == TerrainKind::kSlope && !doc.has("terrain.slope"))
     r.Fail("terrain.kind", "slope terrain needs terrain.slope");
   if (te.kind == TerrainKind::kFlat && doc.has("terrain.slope") && te.slope != 0.0)
     r.Fail("terrain.slope", "a slope needs terrain.kind = \"slope\"");
 
   DriveDef& dr = sc.drive;
-  if (!r.String("drive.table", &dr.table))
-    throw std::runtime_error(path + ": drive.table: missing (a compiled v1 table, .bin)");
-  if (!r.String("drive.pattern", &dr.pattern))
-    throw std::runtime_error(path + ": drive.pattern: missing (a pattern name in the table)");
-  r.Quantity("drive.settle", "time", &dr.settle, 0.0, 100.0);
-  r.Quantity("drive.duration", "time", &dr.duration, 1e-3, 1e5);
+  ReadDrive(r, path, &dr);
 
   OptionsDef& op = sc.options;
   if (r.String("options.integrator", &s)) {
@@ -173,13 +160,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
              "got \"" +
                  s + "\"");
   }
-  r.Quantity("options.gravity", "accel", &op.gravity, 0.0, 100.0);
-  r.Bool("options.friction", &op.friction);
-  r.Bool("options.guard", &op.guard);
-  r.Quantity("options.max_penetration", "length", &op.max_penetration, 1e-6, 1.0);
-  r.Quantity("options.max_speed", "velocity", &op.max_speed, 1e-3, 1e4);
-  r.Quantity("options.traj_interval", "time", &op.traj_interval, 1e-6, 100.0);
-  r.Quantity("options.settle_drag", "rate", &op.settle_drag, 0.0, 1e4);
+  ReadRunOptions(r, &op);
   r.CheckAllUsed();
   return sc;
 }
