@@ -158,11 +158,10 @@ int SphereMain(const CliArgs& a) {
     int invalid = 0;
     double wall = 0;
     for (int k = 0; k < a.n; ++k) {
-      const double u = a.n > 1 ? 2.0 * k / (a.n - 1) - 1.0 : 0.0;
-      const double w = a.n > 1 ? 2.0 * ((k * 7) % a.n) / (a.n - 1) - 1.0 : 0.0;
+      const EnsembleSpread sp = SpreadOf(k, a.n);
       SphereScene s2 = sc;
-      s2.robot.yaw += u * da;
-      s2.drive.settle += 0.5 * (w + 1.0) * dt0;
+      s2.robot.yaw += sp.u * da;
+      s2.drive.settle += 0.5 * (sp.w + 1.0) * dt0;
       SphereSimulator sim(s2, a.tables);
       SphereResult r = sim.Run(false);
       wall += r.wall_s;
@@ -177,22 +176,11 @@ int SphereMain(const CliArgs& a) {
               ", \"octant_end\": " + JsonStr(OctantName(r.end.octant)) + "}";
     }
     runs += "]";
-    auto stats = [](const std::vector<double>& v) {
-      if (v.empty()) return std::string("null");
-      double mean = 0, mn = 1e300, mx = -1e300;
-      for (double x : v) mean += x, mn = std::min(mn, x), mx = std::max(mx, x);
-      mean /= v.size();
-      double var = 0;
-      for (double x : v) var += (x - mean) * (x - mean);
-      const double sd = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
-      return "{\"mean\": " + JsonNum(mean) + ", \"std\": " + JsonNum(sd) +
-             ", \"min\": " + JsonNum(mn) + ", \"max\": " + JsonNum(mx) + "}";
-    };
     std::printf(
         "{\"scene\": %s, \"robot\": \"sphere\", \"n\": %d, \"invalid\": %d, \"wall_s\": %s, "
         "\"distance_mm\": %s, \"jump_height_mm\": %s, \"runs\": %s}\n",
-        JsonStr(a.scene).c_str(), a.n, invalid, JsonNum(wall).c_str(), stats(d).c_str(),
-        stats(jh).c_str(), runs.c_str());
+        JsonStr(a.scene).c_str(), a.n, invalid, JsonNum(wall).c_str(), JsonStats(d).c_str(),
+        JsonStats(jh).c_str(), runs.c_str());
     return 0;
   }
   throw std::runtime_error("unknown command " + a.cmd);
