@@ -7,6 +7,7 @@
 #include <cstring>
 #include <vector>
 
+#include "edges.hpp"
 #include "twin_board.hpp"
 
 extern "C" {
@@ -91,6 +92,41 @@ inline void Upload(Host& h, const std::vector<uint8_t>& t) {
     assert(h.Call(SMA_MSG_UPLOAD_BLOCK, q).payload[0] == 0);
   }
   assert(h.Call(SMA_MSG_UPLOAD_END).payload[0] == 0);
+}
+
+// Board ticks with a main-loop pass each; every frame the board sends is kept in h.other.
+inline void PumpFor(TwinBoard& b, Host& h, uint32_t ticks) {
+  const uint32_t t0 = b.now();
+  while (b.now() < t0 + ticks) {
+    b.Tick();
+    b.Poll();
+    for (Frame& f : h.Drain()) h.other.push_back(f);
+  }
+}
+
+// What a run sent: its edges and start tick (telemetry EDGE and RUN events) and its motion.
+struct RunCapture {
+  std::vector<Edge> edges;
+  std::vector<MotionSample> motion;
+  uint32_t start = 0;
+};
+inline RunCapture Capture(const std::vector<Frame>& frames) {
+  RunCapture c;
+  for (const Frame& f : frames) {
+    if (f.type == SMA_MSG_TELEMETRY) {
+      for (int i = 0; i < f.payload[2]; ++i) {
+        const uint8_t* e = &f.payload[3 + 8 * i];
+        uint32_t tick = e[0] | e[1] << 8 | e[2] << 16 | static_cast<uint32_t>(e[3]) << 24;
+        if (e[4] == 1) c.edges.push_back({tick, e[5], e[6]});
+        if (e[4] == 5 && e[6] == 1) c.start = tick;
+      }
+    } else if (f.type == kMotionFrame) {
+      MotionSample m;
+      assert(DecodeMotion(f.payload.data(), f.payload.size(), &m));
+      c.motion.push_back(m);
+    }
+  }
+  return c;
 }
 
 }  // namespace testing

@@ -57,29 +57,11 @@ void a_run_drives_the_scheduled_edges_and_moves_the_robot_forward() {
   Upload(h, t);
   assert(h.Call(SMA_MSG_TELEMETRY_CFG, {3}).payload[0] == 0);
   assert(h.Call(SMA_MSG_RUN, {0}).payload[0] == 0);
-  const uint32_t t0 = b.now();
-  while (b.now() < t0 + 30000) {  // 3 s
-    b.Tick();
-    b.Poll();
-    for (Frame& f : h.Drain()) h.other.push_back(f);
-  }
-  std::vector<Edge> seen;
-  std::vector<MotionSample> motion;
-  uint32_t start = 0;
-  for (const Frame& f : h.other) {
-    if (f.type == SMA_MSG_TELEMETRY) {
-      for (int i = 0; i < f.payload[2]; ++i) {
-        const uint8_t* e = &f.payload[3 + 8 * i];
-        uint32_t tick = e[0] | e[1] << 8 | e[2] << 16 | static_cast<uint32_t>(e[3]) << 24;
-        if (e[4] == 1) seen.push_back({tick, e[5], e[6]});
-        if (e[4] == 5 && e[6] == 1) start = tick;
-      }
-    } else if (f.type == kMotionFrame) {
-      MotionSample m;
-      assert(DecodeMotion(f.payload.data(), f.payload.size(), &m));
-      motion.push_back(m);
-    }
-  }
+  PumpFor(b, h, 30000);  // 3 s
+  const RunCapture cap = Capture(h.other);
+  const std::vector<Edge>& seen = cap.edges;
+  const std::vector<MotionSample>& motion = cap.motion;
+  const uint32_t start = cap.start;
   sma_table tab{};
   sma_error err{};
   assert(sma_table_validate(&tab, t.data(), static_cast<uint32_t>(t.size()), &err) == SMA_OK);
