@@ -314,10 +314,12 @@ def test_random_tables_and_commands_never_break_a_limit(target):
     def prop(table, script, valid, tight):
         assume(python_verdict(table) is None)
         if target.kind == "qemu":
-            # QEMU's guest time runs during the host's round trips, and the board does not
-            # report the tick of a table change: the edges after an upload cannot be pinned to
-            # one grid there (the QEMU soak's open mismatch, docs/reliability.md). Uploads in
-            # a running script are exercised on posix and the twin, exactly.
+            # QEMU's guest time runs during the host's round trips and during UPLOAD_END's
+            # run check, when the guard counts no period (docs/firmware.md), and the board
+            # does not report the tick of a table change: this test cannot pin the edges
+            # after an upload to one grid. bench/soak.py does, with a STATUS on each side of
+            # END (docs/reliability.md, found 4); here uploads in a running script are
+            # exercised on posix and the twin, exactly.
             script = [op for op in script if op[0] != "upload"]
         if python_verdict(valid) is not None:
             valid = table  # the upload op then sends the same table again
