@@ -16,7 +16,6 @@ out/reliability/properties.json (bench/reliability.py prints them).
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import time
@@ -24,9 +23,9 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import check_trace as ct
 import pytest
 import support as su
+import table_changes as tc
 from hypothesis import HealthCheck, assume, given, seed, settings
 from hypothesis import strategies as st
 from smadrive import protocol as pr
@@ -142,8 +141,9 @@ def record(name: str, target, stats: dict) -> None:
 @dataclass
 class Boot:
     """What one boot of the board did: the table active at its start, its telemetry, and
-    every UPLOAD_END it handled as (STATUS tick before, STATUS tick after, table active
-    after): the board restarts its PWM grid there, accepted or refused."""
+    every UPLOAD_END it handled (table_changes.Change: STATUS ticks before and after, the
+    table active after, QEMU's END window): the board restarts its PWM grid there, accepted
+    or refused."""
 
     table: bytes
     events: list = field(default_factory=list)
@@ -159,6 +159,7 @@ def play(
     link = target.link()
     link.upload(table)
     link.telemetry(pr.EDGES | pr.EVENTS)
+    watch = end_watch(target, link)
     active = table
     for op, arg in script:
         stats[op] += 1
@@ -201,11 +202,14 @@ def play(
             boots.append(Boot(active))
             link = target.link()
             link.telemetry(pr.EDGES | pr.EVENTS)
+            watch = end_watch(target, link)
         elif op == "upload":
-            active = upload_op(link, others[arg], active, boots[-1], stats)
-            link.run(
-                arg
-            )  # what runs now is the active table; its boundary pins the grid
+            active = upload_op(link, watch, others[arg], active, boots[-1], stats)
+            # what runs now is the active table; its boundary pins the grid: waited for, so
+            # that a stop cannot come before it (QEMU: the grid would be unknown)
+            runs = len(su.run_started(link.events))
+            link.run(arg)
+            su.wait_for(link, lambda evs, k=runs: len(su.run_started(evs)) > k, 5)
             link.poll(0.005)
     link.stop()
     link.poll(0.03)
@@ -213,16 +217,25 @@ def play(
     return boots
 
 
-def upload_op(link, cand: bytes, active: bytes, boot: Boot, stats: Counter) -> bytes:
+def end_watch(target, link) -> tc.EndWatch | None:
+    """QEMU: a STATUS before and two after every UPLOAD_END on `link` (table_changes)."""
+    return tc.EndWatch(link, P) if target.kind == "qemu" else None
+
+
+def upload_op(
+    link, watch, cand: bytes, active: bytes, boot: Boot, stats: Counter
+) -> bytes:
     """Upload `cand` mid-script: refused while running (BUSY); then, stopped, accepted
     exactly when the tools' validator accepts it, refused with its code and location
-    otherwise, before anything of it runs. Returns the table active afterwards."""
+    otherwise, before anything of it runs. Returns the table active afterwards. `watch`
+    (QEMU): records the END window of the change."""
     if link.status()["state"] == "running":
         with pytest.raises(pr.ProtocolError) as busy:
             link.upload(cand)
         assert busy.value.status == 70, f"upload while running: {busy.value.name}"
         link.stop()
     verdict = python_verdict(cand)
+    ends = len(watch.windows) if watch else 0
     t0 = link.status()["tick"]
     try:
         link.upload(cand)
@@ -238,66 +251,14 @@ def upload_op(link, cand: bytes, active: bytes, boot: Boot, stats: Counter) -> b
         stats["uploads accepted"] += 1
     t1 = link.status()["tick"]
     assert link.identify()["crc"] == su.crc_of(active)
-    boot.changes.append((t0, t1, active))
+    win = None
+    if watch:
+        assert len(watch.windows) == ends + 1, "the upload ended without one UPLOAD_END"
+        win = watch.windows[-1]
+        stats["END windows"] += 1
+        stats["END waits"] += win.waits
+    boot.changes.append(tc.Change(t0, t1, active, win))
     return active
-
-
-def check_boot(boot: Boot) -> int:
-    """Every stretch of the boot between table changes: no limit broken, the guarded
-    reference edge for edge, the coil state carried over (budget clamped to the new
-    table). Returns the number of edges checked."""
-    evs = boot.events
-    assert not su.kind(evs, pr.EV_LOST) and su.dense(evs), (
-        "telemetry lost: no exact check"
-    )
-    starts = su.run_started(evs)
-    options = []  # per table change: the ticks where the board may have restarted its grid
-    for t0, t1, after in boot.changes:
-        # The board restarted its grid at a tick in [t0, t1] (posix: mostly t0 == t1): the
-        # run the script starts right after is on the new grid and pins it to one tick per
-        # PWM period in the window. On QEMU the window can span more than a period (guest
-        # time runs during the host's round trips): then each candidate is tried, and the
-        # boot passes if one placement of the changes makes every stretch check.
-        run = next((e.tick for e in starts if e.tick > t1), None)
-        if (
-            run is None
-        ):  # no run on the new table in this boot: no edge depends on its grid
-            options.append([(t1, after)])
-            continue
-        cands = [g for g in range(t0 + 1, t1 + 2) if (run - g) % P == 0]
-        assert cands, (
-            f"table change in [{t0}, {t1}]: no grid tick fits the run at {run}"
-        )
-        options.append([(g - 1, after) for g in cands])
-    combos = list(itertools.islice(itertools.product(*options), 64))
-    first_error = None
-    for cuts in combos:
-        try:
-            return _check_stretches(boot.table, evs, list(cuts))
-        except AssertionError as e:
-            first_error = first_error or e
-    raise first_error
-
-
-def _check_stretches(table: bytes, evs, cuts) -> int:
-    lim, ref = ct.rest(ct.parse(table)), ct.rest(ct.parse(table))
-    last = max((e.tick for e in evs), default=0)
-    lo, grid, checked = -1, None, 0
-    for hi, after in [*cuts, (max(last, cuts[-1][0] if cuts else 0), None)]:
-        seg = [e for e in evs if lo < e.tick <= hi]
-        if grid is None:  # the first stretch: the coils are at rest until its first run
-            first = su.run_started(seg)
-            grid = first[0].tick if first else None
-        if grid is not None:
-            end = grid + max(0, (hi - grid) // P + 1) * P
-            checked += len(su.check_segment(table, seg, grid, end, lim, ref))
-        else:
-            assert not su.edges(seg), "edges before any run"
-        if after is not None:
-            su.clamp_budget(after, lim, ref)
-            table, grid = after, hi + 1
-        lo = hi
-    return checked
 
 
 def test_random_tables_and_commands_never_break_a_limit(target):
@@ -313,20 +274,13 @@ def test_random_tables_and_commands_never_break_a_limit(target):
     )
     def prop(table, script, valid, tight):
         assume(python_verdict(table) is None)
-        if target.kind == "qemu":
-            # QEMU's guest time runs during the host's round trips and during UPLOAD_END's
-            # run check, when the guard counts no period (docs/firmware.md), and the board
-            # does not report the tick of a table change: this test cannot pin the edges
-            # after an upload to one grid. bench/soak.py does, with a STATUS on each side of
-            # END (docs/reliability.md, found 4); here uploads in a running script are
-            # exercised on posix and the twin, exactly.
-            script = [op for op in script if op[0] != "upload"]
         if python_verdict(valid) is not None:
             valid = table  # the upload op then sends the same table again
         target.fresh()
         boots = play(target, table, script, (valid, tight), stats)
         for b in boots:
-            stats["edges checked"] += check_boot(b)
+            # QEMU: each table change placed from its END window (table_changes)
+            stats["edges checked"] += tc.check_boot(b.table, b.events, b.changes, stats)
             stats["holds"] += len(su.kind(b.events, pr.EV_HOLD))
         stats["tables"] += 1
         stats["command sequences"] += 1
