@@ -61,40 +61,57 @@ def work_precision(quick: bool) -> None:
         f"CPU {ref['cpu_s']:.1f} s\n"
     )
     print(
-        "| integrator, dt, Jacobian reuse | displacement mm | rotation deg | octant end | "
-        "disp. error % | orient. error % | CPU s | steps | factorizations |"
+        "| integrator, dt, Newton | displacement mm | rotation deg | octant end | "
+        "disp. error % | orient. error % | CPU s | steps | factorizations | GMRES its |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     pts = ["0.5 ms", "1 ms", "2 ms", "5 ms", "10 ms", "20 ms"]
     bdf = ["2 ms", "5 ms", "10 ms", "20 ms"]
+    kry = ["5 ms", "10 ms", "15 ms"]
     if quick:
-        pts, bdf = ["2 ms", "5 ms"], ["10 ms"]
-    cases = [("implicit_euler", dt, 20) for dt in pts] + [("implicit_euler", "5 ms", 0)]
-    cases += [("bdf2", dt, 20) for dt in bdf]
-    for integ, dt, reuse in cases:
+        pts, bdf, kry = ["2 ms", "5 ms"], ["10 ms"], ["10 ms"]
+    krylov = ["options.krylov = true"]
+    # (integrator, dt, label of the Newton, extra --set lines)
+    cases = [("implicit_euler", dt, "direct, reuse 20", []) for dt in pts]
+    cases += [
+        ("implicit_euler", "5 ms", "direct, reuse 0", ["options.jacobian_reuse = 0"])
+    ]
+    cases += [("bdf2", dt, "direct, reuse 20", []) for dt in bdf]
+    cases += [("bdf2", dt, "Krylov", krylov) for dt in kry]
+    cases += [("implicit_euler", "5 ms", "Krylov", krylov)]
+    if not quick:  # adaptive steps (options.step_tol), dt the longest
+        cases += [
+            (
+                "bdf2",
+                "50 ms",
+                f"Krylov, step_tol {tol}",
+                [*krylov, f'options.step_tol = "{tol}"'],
+            )
+            for tol in ["100 um", "30 um"]
+        ]
+    for integ, dt, newton, extra in cases:
         r = best_of(
             1 if quick else 2,
             TRANSITION,
             "--dt",
             dt,
-            *sets(
-                f"options.jacobian_reuse = {reuse}", f'options.integrator = "{integ}"'
-            ),
+            *sets(f'options.integrator = "{integ}"', *extra),
         )
-        label = f"{integ}, {dt}, reuse {reuse}"
+        label = f"{integ}, {dt}, {newton}"
         if not r["valid"]:
             why = next(
                 (w for w in r["warnings"] if "blow" in w or "NaN" in w), "invalid"
             )
             print(
-                f"| {label} | - | - | - | - | - | {r['cpu_s']:.2f} | {r['steps']} | {why[:50]} |"
+                f"| {label} | - | - | - | - | - | {r['cpu_s']:.2f} | {r['steps']} | {why[:50]} | - |"
             )
             continue
         ed, eo = errors(r, ref)
         print(
             f"| {label} | {[round(x, 1) for x in r['displacement_mm']]} | "
             f"{r['rotation_deg']:.2f} | {r['octant_end']} | {ed:.2f} | {eo:.2f} | "
-            f"{r['cpu_s']:.2f} | {r['steps']} | {r['factorizations']} |"
+            f"{r['cpu_s']:.2f} | {r['steps']} | {r['factorizations']} | "
+            f"{r['krylov_iters']} |"
         )
 
 

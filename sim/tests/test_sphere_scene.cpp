@@ -72,11 +72,29 @@ void test_bad_keys_refused() {
           "contact.hub_radius: value \"30 mm\" is out of range");
   Refused("[contact]\nring_gap = \"3 N/m\"\n", "contact.ring_gap: expected");
   Refused("[contact]\nhub = 1\n", "contact.hub: expected true or false");
+  Refused("[options]\nstep_tol = \"-1 um\"\n", "options.step_tol");
+  Refused("[options]\nkrylov = \"yes\"\n", "options.krylov: expected true or false");
+  Refused("[options]\nkrylov_tol = 0.9\n", "options.krylov_tol");
+  Refused("[options]\nkrylov_refactor = 12\n", "options.krylov_refactor");
+  Refused("[options]\nstep_tol = \"10 ms\"\n", "options.step_tol: expected");
+  Refused("[options]\nstep_tol = \"10 um\"\ndt = \"5 ms\"\ndt_min = \"6 ms\"\n",
+          "options.dt_min: the shortest adaptive step is longer than options.dt");
   {  // the [contact] keys and the bdf2 integrator reach the scene
     SphereScene sc = ParseSphereScene(std::string(kBase), "good.toml",
                                       {"contact.hub_radius = \"8 mm\"", "contact.rings = false",
                                        "options.integrator = \"bdf2\""});
     assert(std::fabs(sc.contact.hub_radius - 8e-3) < 1e-12 && !sc.contact.rings && sc.bdf2);
+  }
+  {  // adaptive steps: off by default, on with a tolerance
+    SphereScene sc = ParseSphereScene(std::string(kBase), "good.toml");
+    assert(sc.step_tol == 0.0);
+    sc = ParseSphereScene(std::string(kBase), "good.toml",
+                          {"options.step_tol = \"20 um\"", "options.dt_min = \"0.1 ms\""});
+    assert(std::fabs(sc.step_tol - 20e-6) < 1e-15 && std::fabs(sc.dt_min - 1e-4) < 1e-15);
+    sc = ParseSphereScene(
+        std::string(kBase), "good.toml",
+        {"options.krylov = true", "options.krylov_tol = 1e-3", "options.krylov_refactor = 4"});
+    assert(sc.krylov && sc.krylov_tol == 1e-3 && sc.krylov_refactor == 4);
   }
   std::string e;
   try {

@@ -63,8 +63,10 @@ std::string SphereResultJson(const SphereScene& sc, const std::string& table,
     << ", \"cpu_s\": " << JsonNum(r.cpu_s) << ", \"steps\": " << r.steps
     << ", \"newton_iters\": " << r.newton_iters << ", \"force_evals\": " << r.force_evals
     << ", \"factorizations\": " << r.factorizations << ", \"step_splits\": " << r.step_splits
-    << ", \"particles\": " << r.particles << ", \"coils\": " << r.coils
-    << ", \"max_penetration_mm\": " << JsonNum(r.max_penetration_mm)
+    << ", \"step_rejects\": " << r.step_rejects << ", \"krylov_iters\": " << r.krylov_iters
+    << ", \"dt_smallest_s\": " << JsonNum(r.dt_smallest)
+    << ", \"dt_largest_s\": " << JsonNum(r.dt_largest) << ", \"particles\": " << r.particles
+    << ", \"coils\": " << r.coils << ", \"max_penetration_mm\": " << JsonNum(r.max_penetration_mm)
     << ", \"min_hub_distance_mm\": " << JsonNum(r.min_hub_distance_mm) << ", \"min_ring_gap_mm\": "
     << (r.min_ring_gap_mm < 1e8 ? JsonNum(r.min_ring_gap_mm) : std::string("null"))
     << ", \"max_coil_force_mN\": " << JsonNum(r.max_coil_force_mN)
@@ -121,7 +123,7 @@ int SphereMain(const CliArgs& a) {
     const SphereModel& m = sim.model();
     double mt = 0;
     for (double x : m.pmass) mt += x;
-    Ldl ldl;
+    BlockLdl<3> ldl;
     ldl.Analyze(m.jac);
     std::string wiring;
     for (const SphereCoil& c : m.coils)

@@ -153,6 +153,14 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Bool("options.exact_hessian", &op.exact_hessian);
   r.Integer("options.jacobian_reuse", &sc.jacobian_reuse, 0, 10000);
   r.Bool("options.refactor_on_branch", &sc.refactor_on_branch);
+  r.Quantity("options.step_tol", "length", &sc.step_tol, 0.0, 1e-2);
+  r.Quantity("options.dt_min", "time", &sc.dt_min, 1e-8, 0.1);
+  r.Bool("options.krylov", &sc.krylov);
+  r.Number("options.krylov_tol", &sc.krylov_tol, 1e-12, 0.5);
+  r.Integer("options.krylov_refactor", &sc.krylov_refactor, 0, 11);
+  if (sc.step_tol > 0.0 && sc.dt_min > op.dt)
+    r.Fail("options.dt_min", "the shortest adaptive step is longer than options.dt (" +
+                                 std::to_string(op.dt) + " s), the longest");
   if (r.String("options.fidelity", &s)) {
     if (!ParseFidelity(s, &op.fidelity) || op.fidelity == Fidelity::kLumped)
       r.Fail("options.fidelity",

@@ -50,6 +50,16 @@ struct SphereScene {
   double end_mass = 0.02933e-3;    // kg at each coil end on a ring: crimp + 1/6 of the coil wire
   bool bdf2 = false;               // options.integrator = "bdf2": variable-step BDF2 (second order)
   int jacobian_reuse = 20;         // steps an implicit factor may serve (0: refactorise every step)
+  // options.step_tol (m): with it above 0 the step length adapts (options.dt is then the
+  // longest step): a step whose local error indicator (the shell points' largest distance
+  // from an explicit second-order prediction) exceeds it is redone shorter. 0: fixed dt.
+  double step_tol = 0.0;
+  double dt_min = 1e-5;  // options.dt_min (s): the shortest adaptive step
+  // options.krylov: Newton directions by GMRES on the exact Jacobian-vector product (finite
+  // differences of the residual), preconditioned by the LDL^T factor, which may then be stale.
+  bool krylov = false;
+  double krylov_tol = 1e-2;  // options.krylov_tol: GMRES's relative residual per direction
+  int krylov_refactor = 2;   // options.krylov_refactor: more GMRES iterations renew the factor
 };
 
 // True when the scene file has `[robot] kind = "sphere"` (main.cpp dispatches on it). Reads

@@ -114,7 +114,9 @@ void SphereSimulator::Begin(bool record_traj) {
   res_.coils = static_cast<int>(m.coils.size());
   res_.segments = static_cast<int>(m.segs.size());
   const int nd = 3 * m.n, nc = res_.coils, ns = res_.segments;
-  for (Vec* v : {&f_, &r_, &dv_, &dv1_, &vk_, &v1_, &qk_, &qb_, &vb_}) v->setZero(nd);
+  for (Vec* v : {&f_, &r_, &dv_, &dv1_, &vk_, &v1_, &qk_, &qb_, &vb_, &rfd_, &vfd_, &rhs_})
+    v->setZero(nd);
+  if (scene_.krylov) gm_.Resize(nd, 12);
   xdb_.setZero(ns);
   xd_new_.setZero(ns);
   for (Vec* v : {&F1_, &F0_, &rate_}) v->setZero(nc);
@@ -140,6 +142,13 @@ void SphereSimulator::Begin(bool record_traj) {
   s_ = InitialSphereState(m);
   s_.q_prev = s_.q, s_.v_prev = s_.v, s_.xd_prev = s_.xd;  // sized once: steps allocate nothing
   for (SphereState& b : backup_) b = s_;
+  before_ = s_;
+  acc_.setZero(nd);
+  qpred_.setZero(nd);
+  have_acc_ = false;
+  precond_stale_ = false;
+  h_next_ = 0;
+  floor_steps_ = 0;
   record_ = record_traj;
   started_ = stopped_ = false;
   next_frame_ = 0;
@@ -173,7 +182,7 @@ bool SphereSimulator::Advance(double dur, const std::array<double, SMA_MAX_CHANN
                               bool step_start) {
   const SphereModel& m = model_;
   const OptionsDef& op = scene_.options;
-  const int nc = res_.coils, ns = res_.segments;
+  const int nc = res_.coils;
   if (stopped_ || dur <= 0) return !stopped_;
   drag_ = started_ ? 0.0 : op.settle_drag;
   if (started_ && step_start) SampleEnergy();
@@ -183,62 +192,124 @@ bool SphereSimulator::Advance(double dur, const std::array<double, SMA_MAX_CHANN
     F0_[c] = s_.force[c];
     rate_[c] = m.cp.d_on * u - m.cp.d_off * (1.0 - u);
   }
-  const int nsteps = std::max(1, static_cast<int>(std::ceil(dur / op.dt - 1e-9)));
-  const double h = dur / nsteps;
   const double t_iv = s_.t;
-  for (int k = 0; k < nsteps; ++k) {
-    tau_ = k * h;
-    const bool ok = StepSplit(h, 0);
-    ++res_.steps;
-    s_.t = t_iv + (k + 1) * h;
-    if (!ok) {
-      ++res_.newton_fail;
-      worst_correction_ = std::max(worst_correction_, last_correction_);
-    }
-    for (int g = 0; g < ns; ++g) {
-      if (m.cp.stop_lo && s_.xd[g] < 0.0) s_.xd[g] = 0.0;
-      if (m.cp.stop_hi && s_.xd[g] > m.segs[g].xd0) s_.xd[g] = m.segs[g].xd0;
-    }
-    SphereUpdateAnchors(m, s_.q, s_.v, s_.anchors);
-    if (!s_.q.allFinite() || !s_.v.allFinite()) {
-      res_.valid = false;
-      res_.warnings.push_back("NaN in the state at t = " + Fmt(s_.t) + " s: run stopped");
-      stopped_ = true;
-      break;
-    }
-    const double vmax = s_.v.lpNorm<Eigen::Infinity>();
-    if (vmax > op.max_speed) {
-      res_.valid = false;
-      res_.warnings.push_back("blow-up: a particle reached " + Fmt(vmax) + " m/s at t = " +
-                              Fmt(s_.t) + " s (limit " + Fmt(op.max_speed) + " m/s): run stopped");
-      stopped_ = true;
-      break;
-    }
-    double clearance = 1e9;
-    for (int p = 0; p < m.n_shell; ++p) clearance = std::min(clearance, Gap(m, P3(s_.q, p)));
-    res_.max_penetration_mm = std::max(res_.max_penetration_mm, -1e3 * clearance);
-    res_.min_hub_distance_mm = std::min(res_.min_hub_distance_mm, 1e3 * MinHubDistance(m, s_.q));
-    if (started_) {  // from this step's contact candidates (all pairs when contact.rings is off)
-      double g = 1e30;
-      if (m.selfc.rings) {
-        for (const auto& pr : ring_pairs_)
-          g = std::min(g, (P3(s_.q, pr.first) - P3(s_.q, pr.second)).norm());
-      } else {
-        g = MinRingGap(m, s_.q);
-      }
-      res_.min_ring_gap_mm = std::min(res_.min_ring_gap_mm, 1e3 * g);
-    }
-    if (-clearance > op.max_penetration) ++penetration_steps_;
-    if (started_) {
-      clearance_max_ = std::max(clearance_max_, clearance);
-      zmax_ = std::max(zmax_, Com(m, s_.q).z());
-    }
-    Record();
-  }
+  if (scene_.step_tol > 0.0)
+    StepsAdaptive(dur, t_iv);
+  else
+    StepsFixed(dur, t_iv);
   ForceAt(dur, s_.force);
   for (int c = 0; c < nc; ++c)
     res_.max_coil_force_mN = std::max(res_.max_coil_force_mN, 1e3 * s_.force[c]);
   return !stopped_;
+}
+
+void SphereSimulator::StepsFixed(double dur, double t_iv) {
+  const int nsteps = std::max(1, static_cast<int>(std::ceil(dur / scene_.options.dt - 1e-9)));
+  const double h = dur / nsteps;
+  for (int k = 0; k < nsteps; ++k) {
+    tau_ = k * h;
+    const bool ok = StepSplit(h, 0);
+    s_.t = t_iv + (k + 1) * h;
+    if (!AfterStep(ok, h)) break;
+  }
+}
+
+// Step-length control: a step is kept when the shell points land within step_tol of an
+// explicit prediction from the last step (q + h v + h^2/2 a, a the last step's mean
+// acceleration). That distance estimates the local error of both integrators (implicit Euler's
+// h^2/2 a exactly; BDF2's about 8/7 of it for smooth motion), and it is large across contact
+// and slip events, where the steps then shorten. Lengths change only by a factor of 1.5 or more,
+// so that a factor serves several steps (the reuse needs the same h within 5 %).
+void SphereSimulator::StepsAdaptive(double dur, double t_iv) {
+  const SphereModel& m = model_;
+  const OptionsDef& op = scene_.options;
+  const double tol = scene_.step_tol, hmin = std::min(scene_.dt_min, op.dt);
+  const int order = scene_.bdf2 ? 2 : 1;
+  if (h_next_ <= 0) h_next_ = op.dt;
+  double done = 0;
+  while (dur - done > 1e-12) {
+    const double rem = dur - done, hc = std::min(h_next_, op.dt);
+    double h = hc;
+    if (rem <= 1.2 * h)
+      h = rem;  // the interval's end: one step, or two even ones, rather than a sliver
+    else if (rem < 2 * h)
+      h = 0.5 * rem;
+    tau_ = done;
+    before_ = s_;  // same sizes: no allocation
+    const bool ok = StepImplicit(h);
+    double e = 0;
+    for (int d = 0; d < 3 * m.n_shell; ++d) {
+      qpred_[d] = before_.q[d] + h * before_.v[d] + (have_acc_ ? 0.5 * h * h * acc_[d] : 0.0);
+      e = std::max(e, std::fabs(s_.q[d] - qpred_[d]));
+    }
+    const double fac = e > 0 ? 0.9 * std::pow(tol / e, 1.0 / (order + 1)) : 2.0;
+    if ((!ok || e > tol) && h > hmin * 1.0001) {
+      s_ = before_;
+      ++res_.step_rejects;
+      h_next_ = std::max(hmin, h * (ok ? std::clamp(fac, 0.2, 0.7) : 0.25));
+      continue;
+    }
+    if (e > tol) ++floor_steps_;
+    for (int d = 0; d < 3 * m.n; ++d) acc_[d] = (s_.v[d] - before_.v[d]) / h;
+    have_acc_ = true;
+    done = rem - h <= 1e-12 ? dur : done + h;
+    s_.t = t_iv + done;
+    const double grow = h * std::min(fac, 2.0);
+    if (grow >= 1.5 * hc) h_next_ = std::min(op.dt, grow);
+    if (!AfterStep(ok, h)) break;
+  }
+}
+
+bool SphereSimulator::AfterStep(bool ok, double h) {
+  const SphereModel& m = model_;
+  const OptionsDef& op = scene_.options;
+  ++res_.steps;
+  res_.dt_smallest = res_.steps == 1 ? h : std::min(res_.dt_smallest, h);
+  res_.dt_largest = std::max(res_.dt_largest, h);
+  if (!ok) {
+    ++res_.newton_fail;
+    worst_correction_ = std::max(worst_correction_, last_correction_);
+  }
+  for (size_t g = 0; g < m.segs.size(); ++g) {
+    if (m.cp.stop_lo && s_.xd[g] < 0.0) s_.xd[g] = 0.0;
+    if (m.cp.stop_hi && s_.xd[g] > m.segs[g].xd0) s_.xd[g] = m.segs[g].xd0;
+  }
+  SphereUpdateAnchors(m, s_.q, s_.v, s_.anchors);
+  if (!s_.q.allFinite() || !s_.v.allFinite()) {
+    res_.valid = false;
+    res_.warnings.push_back("NaN in the state at t = " + Fmt(s_.t) + " s: run stopped");
+    stopped_ = true;
+    return false;
+  }
+  const double vmax = s_.v.lpNorm<Eigen::Infinity>();
+  if (vmax > op.max_speed) {
+    res_.valid = false;
+    res_.warnings.push_back("blow-up: a particle reached " + Fmt(vmax) + " m/s at t = " +
+                            Fmt(s_.t) + " s (limit " + Fmt(op.max_speed) + " m/s): run stopped");
+    stopped_ = true;
+    return false;
+  }
+  double clearance = 1e9;
+  for (int p = 0; p < m.n_shell; ++p) clearance = std::min(clearance, Gap(m, P3(s_.q, p)));
+  res_.max_penetration_mm = std::max(res_.max_penetration_mm, -1e3 * clearance);
+  res_.min_hub_distance_mm = std::min(res_.min_hub_distance_mm, 1e3 * MinHubDistance(m, s_.q));
+  if (started_) {  // from this step's contact candidates (all pairs when contact.rings is off)
+    double g = 1e30;
+    if (m.selfc.rings) {
+      for (const auto& pr : ring_pairs_)
+        g = std::min(g, (P3(s_.q, pr.first) - P3(s_.q, pr.second)).norm());
+    } else {
+      g = MinRingGap(m, s_.q);
+    }
+    res_.min_ring_gap_mm = std::min(res_.min_ring_gap_mm, 1e3 * g);
+  }
+  if (-clearance > op.max_penetration) ++penetration_steps_;
+  if (started_) {
+    clearance_max_ = std::max(clearance_max_, clearance);
+    zmax_ = std::max(zmax_, Com(m, s_.q).z());
+  }
+  Record();
+  return true;
 }
 
 SphereResult SphereSimulator::Run(bool record_traj) {
@@ -280,6 +351,10 @@ SphereResult SphereSimulator::Finish() {
                             std::to_string(res_.newton_fail) + " of " + std::to_string(res_.steps) +
                             " steps (largest correction left " + Fmt(1e6 * worst_correction_) +
                             " um)");
+  if (floor_steps_)
+    res_.warnings.push_back("options.step_tol not met at options.dt_min (" +
+                            Fmt(1e3 * std::min(scene_.dt_min, op.dt)) + " ms) in " +
+                            std::to_string(floor_steps_) + " steps");
   if (penetration_steps_)
     res_.warnings.push_back("penetration beyond " + Fmt(1e3 * op.max_penetration) + " mm in " +
                             std::to_string(penetration_steps_) + " steps (max " +
@@ -366,7 +441,42 @@ bool SphereSimulator::StepImplicit(double h_step) {
     ++res_.factorizations;
     return ok;
   };
+  // Newton-Krylov (options.krylov): J z = (r(v + e z) - r(v)) / e on the branches of v (frozen),
+  // the exact Jacobian's product, where the assembled one is symmetric and leaves out the
+  // non-symmetric terms (friction against the normal force, the coil dashpots' turning); its
+  // factor only preconditions, so it may be from an earlier iterate or step.
+  auto matvec = [&](const auto& z, Vec& jz) {
+    const double nz = z.norm();
+    if (!(nz > 0.0)) {
+      jz.setZero();
+      return;
+    }
+    const double e = 1.5e-8 * (1.0 + vk_.norm()) / nz;
+    const bool fr = out.freeze;
+    const uint64_t md = out.modes;
+    out.freeze = true;
+    vfd_ = vk_ + e * z;
+    eval(vfd_, rfd_, false);
+    out.freeze = fr;
+    out.modes = md;
+    jz = (rfd_ - r_) / e;
+  };
+  auto precond = [&](const auto& in, auto&& outv) {
+    outv = in;
+    ldl_.Solve(outv.data());
+  };
+  bool krylov_ok = true;
   auto direction = [&]() {
+    if (scene_.krylov) {
+      rhs_ = -r_;
+      const GmresResult g = Gmres(matvec, precond, rhs_, dv_, scene_.krylov_tol, gm_);
+      res_.krylov_iters += g.iterations;
+      krylov_ok = g.converged;
+      // Many iterations: the factor no longer resembles J; a new one pays from the next
+      // iteration on (a factorisation costs about 7 GMRES iterations here).
+      if (g.iterations > scene_.krylov_refactor) precond_stale_ = true;
+      return dv_.allFinite();
+    }
     for (int d = 0; d < nd; ++d) dv_[d] = -r_[d];
     ldl_.Solve(dv_.data());
     return dv_.allFinite();
@@ -376,8 +486,9 @@ bool SphereSimulator::StepImplicit(double h_step) {
   // Across steps the factor is kept while the branches stay and the step length is about the
   // same, for at most scene.jacobian_reuse steps (the quasi-static phases of a crawl barely
   // change the Jacobian); a Newton iteration that contracts poorly refactorises at once.
-  const bool reuse =
-      have_factor_ && factor_age_ < scene_.jacobian_reuse && std::fabs(h / factor_h_ - 1.0) < 0.05;
+  // With Krylov directions the factor is only a preconditioner: kept while GMRES converges.
+  const bool reuse = have_factor_ && (scene_.krylov || (factor_age_ < scene_.jacobian_reuse &&
+                                                        std::fabs(h / factor_h_ - 1.0) < 0.05));
   vk_ = s.v;
   out.freeze = false;
   double rnorm = eval(vk_, r_, !reuse);
@@ -412,13 +523,21 @@ bool SphereSimulator::StepImplicit(double h_step) {
     ++res_.newton_iters;
     out.freeze = it + 1 >= op.newton_freeze;
     bool fresh = false;
-    if ((it == 0 && !reuse) || (scene_.refactor_on_branch && cur_modes != factored_modes)) {
+    if ((it == 0 && !reuse) || precond_stale_ ||
+        (!scene_.krylov && scene_.refactor_on_branch && cur_modes != factored_modes)) {
+      precond_stale_ = false;
       if (!factor_at_vk()) return false;
       fresh = true;
     }
     if (!direction()) return false;
+    if (scene_.krylov && !krylov_ok && !fresh) {  // the preconditioner is too stale: renew it
+      if (!factor_at_vk()) return false;
+      fresh = true;
+      if (!direction()) return false;
+    }
     double step = h * dv_.lpNorm<Eigen::Infinity>();
-    if (!fresh && step > 0.25 * prev_step && step > op.newton_tol) {  // stale factor: slow
+    if (!scene_.krylov && !fresh && step > 0.25 * prev_step &&
+        step > op.newton_tol) {  // stale factor: slow
       if (!factor_at_vk()) return false;
       if (!direction()) return false;
       step = h * dv_.lpNorm<Eigen::Infinity>();
@@ -431,13 +550,13 @@ bool SphereSimulator::StepImplicit(double h_step) {
       break;
     }
     bool ok = trial(1.0);
-    if (!ok && !fresh) {
+    if (!ok && !fresh && !scene_.krylov) {
       if (!factor_at_vk()) return false;
       if (!direction()) return false;
       step = h * dv_.lpNorm<Eigen::Infinity>();
       ok = trial(1.0);
     }
-    if (!ok && out.modes != cur_modes) {
+    if (!ok && out.modes != cur_modes && !scene_.krylov) {
       uint64_t alt_modes = out.modes;
       eval(v1_, dv1_, true);
       jalt_.swap(jx_);

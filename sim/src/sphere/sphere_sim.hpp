@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "drive.hpp"
+#include "gmres.hpp"
+#include "ldl_block.hpp"
 #include "sphere/sphere_model.hpp"
 
 namespace smatwin {
@@ -34,6 +36,9 @@ struct SphereResult {
   double cpu_s = 0;  // process CPU time of the run (one core; the machine may be shared)
   long steps = 0, newton_iters = 0, factorizations = 0, force_evals = 0, step_splits = 0,
        newton_fail = 0;
+  long step_rejects = 0;  // adaptive steps (options.step_tol) redone shorter
+  long krylov_iters = 0;  // GMRES iterations (options.krylov), each one residual evaluation
+  double dt_smallest = 0, dt_largest = 0;  // s, the shortest and longest step taken
   int particles = 0, coils = 0, segments = 0;
   double max_penetration_mm = 0, max_coil_force_mN = 0;
   double min_hub_distance_mm = 1e9;  // closest any ring point came to the centre particle
@@ -70,6 +75,13 @@ class SphereSimulator {
  private:
   bool StepImplicit(double h);
   bool StepSplit(double h, int depth);
+  // The steps of one drive interval of `dur` s from t_iv: fixed (options.dt, halved where
+  // Newton fails) or adaptive (options.step_tol).
+  void StepsFixed(double dur, double t_iv);
+  void StepsAdaptive(double dur, double t_iv);
+  // Bookkeeping after an accepted step ending at s_.t: stops, anchors, guards, metrics.
+  // False when the run was stopped (NaN, blow-up).
+  bool AfterStep(bool converged, double h);
   void ForceAt(double tau, Vec& out) const;
   void Record();
   void SampleEnergy();
@@ -86,13 +98,21 @@ class SphereSimulator {
   std::vector<std::pair<int, int>> ring_pairs_;  // contact candidates of the current step
   ContactScan scan_;
   std::vector<double> jx_, jcur_, jalt_, base_;
-  Ldl ldl_;
+  BlockLdl<3> ldl_;  // 3x3 blocks: a particle's coordinates
   bool analyzed_ = false;
   bool have_factor_ = false;  // ldl_ holds a factor from an earlier step (jacobian_reuse)
   uint64_t factor_modes_ = 0;
   double factor_h_ = 0;
   int factor_age_ = 0;
   SphereState backup_[8];
+  SphereState before_;   // the state an adaptive step started from (restored on reject)
+  Vec rfd_, vfd_, rhs_;  // Newton-Krylov (options.krylov): J-vector products
+  GmresWork gm_;
+  bool precond_stale_ = false;  // GMRES needed many iterations: refactorise at the next one
+  Vec acc_, qpred_;             // acceleration of the last accepted step, for the predictor
+  bool have_acc_ = false;
+  double h_next_ = 0;     // the adaptive controller's next step length
+  long floor_steps_ = 0;  // adaptive steps accepted at dt_min above step_tol
   double last_correction_ = 0, worst_correction_ = 0;
   double tau_ = 0, drag_ = 0;
   bool record_ = false, started_ = false, stopped_ = false;

@@ -1,0 +1,125 @@
+// Sphere step-length control (options.step_tol): its error falls with the tolerance, it takes
+// the longest steps at rest and short ones across a landing, and a redone step leaves no trace.
+// Friction is off in these scenes: with stick/slip the end state scatters with the step length
+// by more than the errors compared here, fixed or adaptive (docs/validation-sphere.md).
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+
+#include "sphere_test.hpp"
+
+using namespace smatwin;
+using namespace smatwin::sphere;
+
+namespace {
+
+struct Outcome {
+  Vec3 com;
+  SphereResult r;
+};
+
+// Dropped from 10 mm with coils C4 and C5 (squash along z) on: a landing, then coils pulling
+// and sliding on the ground; 1 s.
+Outcome Drop(const std::vector<std::string>& extra) {
+  std::vector<std::string> sets = {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"",
+                                   "options.friction = false", "drive.duration = \"1 s\"",
+                                   "options.integrator = \"bdf2\""};
+  sets.insert(sets.end(), extra.begin(), extra.end());
+  SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(sets));
+  sim.Begin(false);
+  auto on = sphere_test::AllOff();
+  on[4] = on[5] = 1.0;
+  sim.Advance(0.6, on, true);
+  sim.Advance(0.4, sphere_test::AllOff(), true);
+  Outcome o{sim.CenterOfMass(), sim.Finish()};
+  assert(o.r.valid);
+  return o;
+}
+
+// Dropped from 10 mm, every coil off, no friction: the COM 80 ms after release, mid-bounce.
+Outcome Bounce(const std::vector<std::string>& extra) {
+  std::vector<std::string> sets = {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"",
+                                   "options.friction = false", "options.integrator = \"bdf2\"",
+                                   "drive.duration = \"0.08 s\""};
+  sets.insert(sets.end(), extra.begin(), extra.end());
+  SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(sets));
+  sim.Begin(false);
+  sim.Advance(0.08, sphere_test::AllOff(), true);
+  Outcome o{sim.CenterOfMass(), sim.Finish()};
+  assert(o.r.valid);
+  return o;
+}
+void test_the_error_falls_with_the_tolerance_and_beats_fixed_steps() {
+  // Fixed steps converge here (a bounce is smooth enough): 0.0625 ms is the reference.
+  const Outcome ref = Bounce({"options.dt = \"0.0625 ms\""});
+  const Outcome fixed = Bounce({"options.dt = \"1 ms\""});
+  const double fixed_err = (fixed.com - ref.com).norm();
+  std::printf("  fixed 1 ms     : COM error %.3g um, %ld steps\n", 1e6 * fixed_err, fixed.r.steps);
+  double prev = 1e9;
+  long prev_steps = 0;
+  for (const char* tol : {"1 mm", "100 um", "10 um"}) {
+    const Outcome o =
+        Bounce({"options.dt = \"20 ms\"", std::string("options.step_tol = \"") + tol + "\""});
+    const double err = (o.com - ref.com).norm();
+    std::printf("  step_tol %-6s: COM error %.3g um, %ld steps (%ld redone), dt %.3g..%.3g ms\n",
+                tol, 1e6 * err, o.r.steps, o.r.step_rejects, 1e3 * o.r.dt_smallest,
+                1e3 * o.r.dt_largest);
+    assert(err < prev && o.r.steps > prev_steps);
+    prev = err, prev_steps = o.r.steps;
+  }
+  // Short steps only across the impact: more accurate than 1 ms throughout, in fewer steps.
+  const Outcome a = Bounce({"options.dt = \"20 ms\"", "options.step_tol = \"30 um\""});
+  std::printf("  step_tol 30 um : COM error %.3g um, %ld steps\n", 1e6 * (a.com - ref.com).norm(),
+              a.r.steps);
+  assert((a.com - ref.com).norm() < fixed_err && a.r.steps < fixed.r.steps);
+  std::printf("ok the adaptive error falls with options.step_tol and beats fixed steps\n");
+}
+
+void test_steps_are_long_at_rest_and_short_across_the_landing() {
+  const Outcome o = Drop({"options.dt = \"20 ms\"", "options.step_tol = \"30 um\""});
+  // The landing and the pull need steps well below dt; the rest at the end lets them grow
+  // back to dt.
+  assert(o.r.step_rejects > 0);
+  assert(o.r.dt_smallest < 2e-3);
+  assert(std::fabs(o.r.dt_largest - 20e-3) < 1e-9);
+  // Resting on the ground with every coil off: the steps are dt.
+  SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(
+      {"drive.settle = \"0.5 s\"", "options.dt = \"20 ms\"", "options.step_tol = \"30 um\""}));
+  sim.Begin(false);
+  const long before = sim.partial().steps;
+  sim.Advance(2.0, sphere_test::AllOff(), true);
+  const long at_rest = sim.partial().steps - before;
+  std::printf("  2 s at rest: %ld steps of at most 20 ms\n", at_rest);
+  assert(at_rest <= 2.0 / 20e-3 + 2);
+  assert(sim.Finish().valid);
+  std::printf("ok steps are long at rest and short across the landing\n");
+}
+
+void test_a_redone_step_restores_the_state() {
+  // A tolerance no step meets above dt_min: every step is tried at dt, refused, and redone
+  // down to dt_min, where it is kept and counted. The result equals a fixed run at dt_min.
+  const Outcome fixed = Drop({"options.dt = \"0.5 ms\"", "drive.duration = \"1 s\""});
+  const Outcome adapt = Drop(
+      {"options.dt = \"2 ms\"", "options.dt_min = \"0.5 ms\"", "options.step_tol = \"1e-12 m\""});
+  std::printf(
+      "  fixed 0.5 ms: %ld steps; adaptive from 2 ms: %ld steps, %ld redone; "
+      "COM difference %.3g nm\n",
+      fixed.r.steps, adapt.r.steps, adapt.r.step_rejects, 1e9 * (fixed.com - adapt.com).norm());
+  assert(adapt.r.step_rejects > 0 && adapt.r.steps == fixed.r.steps);
+  assert((fixed.com - adapt.com).norm() < 1e-9);
+  bool warned = false;
+  for (const auto& w : adapt.r.warnings)
+    warned = warned || w.find("step_tol not met") == 0 || w.find("options.step_tol not met") == 0;
+  assert(warned);
+  std::printf("ok a redone step leaves no trace in the state\n");
+}
+
+}  // namespace
+
+int main() {
+  setvbuf(stdout, nullptr, _IONBF, 0);
+  test_the_error_falls_with_the_tolerance_and_beats_fixed_steps();
+  test_steps_are_long_at_rest_and_short_across_the_landing();
+  test_a_redone_step_restores_the_state();
+  return 0;
+}
