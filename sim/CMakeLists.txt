@@ -2,7 +2,7 @@
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 set(SMATWIN_SOURCES
-  src/toml.cpp src/scene_reader.cpp src/scene_parse.cpp src/model.cpp src/ldl.cpp src/ldl_block.cpp
+  src/toml.cpp src/scene_reader.cpp src/scene_parse.cpp src/model.cpp src/ldl.cpp
   src/forces_shell.cpp src/forces_coil.cpp src/contact.cpp src/drive.cpp src/integrators.cpp src/sim.cpp src/npy.cpp)
 add_library(smatwin_core STATIC ${SMATWIN_SOURCES})
 target_include_directories(smatwin_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

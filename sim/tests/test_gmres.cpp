@@ -3,24 +3,13 @@
 #include <cassert>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <new>
 #include <random>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include "count_allocs.hpp"
 #include "gmres.hpp"
-
-static long g_allocs = 0;
-void* operator new(std::size_t n) {
-  ++g_allocs;
-  void* p = std::malloc(n ? n : 1);
-  if (!p) throw std::bad_alloc();
-  return p;
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 using smatwin::Gmres;
 using smatwin::GmresResult;

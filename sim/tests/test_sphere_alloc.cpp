@@ -1,21 +1,9 @@
 // A sphere step allocates nothing: the heap allocations of a run do not grow with its steps.
 #include <cassert>
 #include <cstdio>
-#include <cstdlib>
-#include <new>
 
+#include "count_allocs.hpp"
 #include "sphere_test.hpp"
-
-static long g_allocs = 0;
-
-void* operator new(std::size_t n) {
-  ++g_allocs;
-  void* p = std::malloc(n ? n : 1);
-  if (!p) throw std::bad_alloc();
-  return p;
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 using namespace smatwin::sphere;
 

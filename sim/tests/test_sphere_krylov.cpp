@@ -12,25 +12,13 @@ using namespace smatwin::sphere;
 
 namespace {
 
-struct Outcome {
-  Vec3 com;
-  SphereResult r;
-};
+using sphere_test::Outcome;
 
 // Coils C4 and C5 (squash along z) pull for 0.5 s from rest on the ground, then let go for 0.3 s.
 Outcome Squash(const std::vector<std::string>& extra) {
-  std::vector<std::string> sets = {"drive.settle = \"0.2 s\"", "drive.duration = \"0.8 s\"",
-                                   "options.integrator = \"bdf2\"", "options.dt = \"10 ms\""};
-  sets.insert(sets.end(), extra.begin(), extra.end());
-  SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(sets));
-  sim.Begin(false);
-  auto on = sphere_test::AllOff();
-  on[4] = on[5] = 1.0;
-  sim.Advance(0.5, on, true);
-  sim.Advance(0.3, sphere_test::AllOff(), true);
-  Outcome o{sim.CenterOfMass(), sim.Finish()};
-  assert(o.r.valid);
-  return o;
+  return sphere_test::Squash({"drive.settle = \"0.2 s\"", "drive.duration = \"0.8 s\"",
+                              "options.integrator = \"bdf2\"", "options.dt = \"10 ms\""},
+                             extra, 0.5, 0.3);
 }
 
 void test_krylov_steps_match_the_direct_newton() {

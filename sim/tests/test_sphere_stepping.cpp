@@ -13,42 +13,25 @@ using namespace smatwin::sphere;
 
 namespace {
 
-struct Outcome {
-  Vec3 com;
-  SphereResult r;
-};
+using sphere_test::Outcome;
 
-// Dropped from 10 mm with coils C4 and C5 (squash along z) on: a landing, then coils pulling
-// and sliding on the ground; 1 s.
+// Dropped from 10 mm with coils C4 and C5 (squash along z) on: a landing, then coils pulling;
+// 1 s.
 Outcome Drop(const std::vector<std::string>& extra) {
-  std::vector<std::string> sets = {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"",
-                                   "options.friction = false", "drive.duration = \"1 s\"",
-                                   "options.integrator = \"bdf2\""};
-  sets.insert(sets.end(), extra.begin(), extra.end());
-  SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(sets));
-  sim.Begin(false);
-  auto on = sphere_test::AllOff();
-  on[4] = on[5] = 1.0;
-  sim.Advance(0.6, on, true);
-  sim.Advance(0.4, sphere_test::AllOff(), true);
-  Outcome o{sim.CenterOfMass(), sim.Finish()};
-  assert(o.r.valid);
-  return o;
+  return sphere_test::Squash(
+      {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"", "options.friction = false",
+       "drive.duration = \"1 s\"", "options.integrator = \"bdf2\""},
+      extra, 0.6, 0.4);
 }
 
 // Dropped from 10 mm, every coil off, no friction: the COM 80 ms after release, mid-bounce.
 Outcome Bounce(const std::vector<std::string>& extra) {
-  std::vector<std::string> sets = {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"",
-                                   "options.friction = false", "options.integrator = \"bdf2\"",
-                                   "drive.duration = \"0.08 s\""};
-  sets.insert(sets.end(), extra.begin(), extra.end());
-  SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(sets));
-  sim.Begin(false);
-  sim.Advance(0.08, sphere_test::AllOff(), true);
-  Outcome o{sim.CenterOfMass(), sim.Finish()};
-  assert(o.r.valid);
-  return o;
+  return sphere_test::Squash(
+      {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"", "options.friction = false",
+       "options.integrator = \"bdf2\"", "drive.duration = \"0.08 s\""},
+      extra, 0.0, 0.08);
 }
+
 void test_the_error_falls_with_the_tolerance_and_beats_fixed_steps() {
   // Fixed steps converge here (a bounce is smooth enough): 0.0625 ms is the reference.
   const Outcome ref = Bounce({"options.dt = \"0.0625 ms\""});

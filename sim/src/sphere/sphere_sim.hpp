@@ -9,7 +9,7 @@
 
 #include "drive.hpp"
 #include "gmres.hpp"
-#include "ldl_block.hpp"
+#include "ldl.hpp"
 #include "sphere/sphere_model.hpp"
 
 namespace smatwin {

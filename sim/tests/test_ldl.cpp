@@ -1,5 +1,5 @@
-// The block LDL^T solves what the scalar LDL^T solves, for 2x2 and 3x3 blocks, and refuses
-// what it cannot factor.
+// LDL^T: the block factor (B = 2, 3) solves what the scalar one (B = 1, Ldl) solves, and both
+// refuse what they cannot factor.
 #include <cassert>
 #include <cmath>
 #include <cstdio>
@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "ldl.hpp"
-#include "ldl_block.hpp"
 
 using smatwin::BlockLdl;
 using smatwin::Csc;
