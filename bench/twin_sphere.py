@@ -133,14 +133,19 @@ VARIANTS: list[tuple[str, list[str]]] = [
     ("no out-of-plane stiffness (isotropic hinge)", ["rings.out_of_plane = 0.0"]),
 ]
 
-# Self-contact readings (docs/model-sphere.md, Self-contact), for the jumps only: the hub size
-# is an estimate (5 mm), and without contact the fold passes through the centre.
+# Self-contact and hinge-normal readings (docs/model-sphere.md), for the jumps only: the hub
+# size is an estimate (5 mm), without contact the fold passes through the centre, and without
+# the axis term jump_b's crumple makes the hinge normal vanish.
 JUMP_VARIANTS: list[tuple[str, list[str]]] = [
     ("hub radius 3 mm", ['contact.hub_radius = "3 mm"']),
     ("hub radius 8 mm", ['contact.hub_radius = "8 mm"']),
     ("hub radius 10 mm", ['contact.hub_radius = "10 mm"']),
     ("no ring-ring contact (hub only)", ["contact.rings = false"]),
     ("no self-contact", ["contact.hub = false", "contact.rings = false"]),
+    # The hinge normal's body-axis term (docs/model-sphere.md, Ring bending), weight 1 nominal.
+    ("hinge normal: local only (normal_axis 0)", ["rings.normal_axis = 0.0"]),
+    ("hinge normal: normal_axis 0.5", ["rings.normal_axis = 0.5"]),
+    ("hinge normal: normal_axis 2", ["rings.normal_axis = 2.0"]),
 ]
 
 

@@ -47,29 +47,57 @@ void test_internal_forces_balance() {
 }
 
 void test_hinge_gradients() {
+  // The local stencil alone (c = 0) and with the body-axis term (rings.normal_axis; the poles p
+  // and m are the seventh and eighth points).
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1, 1);
   const double R = 0.045;
-  for (int trial = 0; trial < 20; ++trial) {
-    Vec3 x[6];
-    const double ph[6] = {-M_PI / 2, -M_PI / 16, 0, M_PI / 16, M_PI / 2, M_PI};
-    for (int k = 0; k < 6; ++k)
-      x[k] = R * Vec3(std::cos(ph[k]), std::sin(ph[k]), 0) + 4e-3 * Vec3(u(rng), u(rng), u(rng));
-    HingeEval he = EvalHinge(x[0], x[1], x[2], x[3], x[4], x[5], true);
-    const double eps = 1e-7;
-    for (int k = 0; k < 6; ++k)
-      for (int c = 0; c < 3; ++c) {
-        Vec3 y[6] = {x[0], x[1], x[2], x[3], x[4], x[5]};
-        y[k][c] += eps;
-        HingeEval a = EvalHinge(y[0], y[1], y[2], y[3], y[4], y[5], false);
-        y[k][c] -= 2 * eps;
-        HingeEval b = EvalHinge(y[0], y[1], y[2], y[3], y[4], y[5], false);
-        const double dt = (a.theta - b.theta) / (2 * eps), dp = (a.psi - b.psi) / (2 * eps);
-        assert(std::fabs(dt - he.gt[k][c]) < 1e-5 * (1 + std::fabs(dt)));
-        assert(std::fabs(dp - he.gp[k][c]) < 1e-5 * (1 + std::fabs(dp)));
-      }
+  for (const double c_axis : {0.0, R}) {
+    for (int trial = 0; trial < 20; ++trial) {
+      Vec3 x[8];
+      const double ph[6] = {-M_PI / 2, -M_PI / 16, 0, M_PI / 16, M_PI / 2, M_PI};
+      for (int k = 0; k < 6; ++k)
+        x[k] = R * Vec3(std::cos(ph[k]), std::sin(ph[k]), 0) + 4e-3 * Vec3(u(rng), u(rng), u(rng));
+      x[6] = Vec3(0, 0, R) + 4e-3 * Vec3(u(rng), u(rng), u(rng));
+      x[7] = Vec3(0, 0, -R) + 4e-3 * Vec3(u(rng), u(rng), u(rng));
+      HingeEval he = EvalHinge(x[0], x[1], x[2], x[3], x[4], x[5], true, &x[6], &x[7], c_axis);
+      const double eps = 1e-7;
+      const int np = c_axis > 0 ? 8 : 6;
+      for (int k = 0; k < np; ++k)
+        for (int c = 0; c < 3; ++c) {
+          Vec3 y[8];
+          for (int z = 0; z < 8; ++z) y[z] = x[z];
+          y[k][c] += eps;
+          HingeEval a = EvalHinge(y[0], y[1], y[2], y[3], y[4], y[5], false, &y[6], &y[7], c_axis);
+          y[k][c] -= 2 * eps;
+          HingeEval b = EvalHinge(y[0], y[1], y[2], y[3], y[4], y[5], false, &y[6], &y[7], c_axis);
+          const double dt = (a.theta - b.theta) / (2 * eps), dp = (a.psi - b.psi) / (2 * eps);
+          assert(std::fabs(dt - he.gt[k][c]) < 1e-5 * (1 + std::fabs(dt)));
+          assert(std::fabs(dp - he.gp[k][c]) < 1e-5 * (1 + std::fabs(dp)));
+        }
+      if (c_axis == 0.0) assert(he.gt[6].norm() == 0.0 && he.gp[7].norm() == 0.0);
+    }
   }
-  std::printf("ok hinge gradients agree with finite differences\n");
+  std::printf("ok hinge gradients agree with finite differences (with and without the axis)\n");
+}
+
+void test_the_axis_term_keeps_the_normal_where_the_local_one_vanishes() {
+  // a, j, b and o on one line (a ring crumpled flat through j): both local terms of N vanish
+  // and theta is undefined (the snap that stopped jump_b); the diameter between the poles off
+  // the ring still defines the plane, and theta is that of the joint in it.
+  const double R = 0.045;
+  const Vec3 xa(0, -R, 0), xj(0, 0, 0), xb(0, R, 0), xo(0, 2 * R, 0);
+  const Vec3 xi(-0.002, -0.008, 0), xk(-0.002, 0.008, 0);  // a sharp fold at j in the x-y plane
+  const Vec3 xp(0, 0, R), xm(0, 0, -R);
+  HingeEval bare = EvalHinge(xa, xi, xj, xk, xb, xo, true);
+  HingeEval axis = EvalHinge(xa, xi, xj, xk, xb, xo, true, &xp, &xm, R);
+  std::printf("  local normal only: theta %g; with the axis: theta %.4f rad, |grad| %.3g\n",
+              bare.theta, axis.theta, axis.gt[2].norm());
+  assert(!std::isfinite(bare.theta) || !bare.gt[2].allFinite());
+  const double expect =
+      std::atan2(Vec3(0, 0, 1).dot((xj - xi).cross(xk - xj)), (xj - xi).dot(xk - xj));
+  assert(std::fabs(axis.theta - expect) < 1e-12 && axis.gt[2].allFinite());
+  std::printf("ok the axis term keeps the hinge normal where the local one vanishes\n");
 }
 
 void test_hinge_survives_concave_joint() {
@@ -115,6 +143,7 @@ int main() {
   setvbuf(stdout, nullptr, _IONBF, 0);
   test_internal_forces_balance();
   test_hinge_gradients();
+  test_the_axis_term_keeps_the_normal_where_the_local_one_vanishes();
   test_hinge_survives_concave_joint();
   test_hinge_survives_a_cap_folded_past_its_chord();
   return 0;

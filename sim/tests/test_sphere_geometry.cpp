@@ -70,6 +70,8 @@ void test_coil_lengths_and_channels() {
 double RingEnergy(const SphereModel& m, double W, bool out_of_plane) {
   const double R = m.scene.rings.radius;
   Vec q = m.q0;
+  // Body coordinates for the whole shell (the hinges' axis term reads the poles off ring C1).
+  for (int p = 0; p < m.n_shell; ++p) q.segment<3>(3 * p) = m.body0.segment<3>(3 * p);
   for (int j = 0; j < m.N; ++j) {  // body coordinates: ring C1 of the undeformed robot
     const double p = 2 * M_PI * j / m.N;
     Vec3 x(R * std::cos(p), R * std::sin(p), 0);

@@ -89,7 +89,9 @@ void test_a_redone_step_restores_the_state() {
       "COM difference %.3g nm\n",
       fixed.r.steps, adapt.r.steps, adapt.r.step_rejects, 1e9 * (fixed.com - adapt.com).norm());
   assert(adapt.r.step_rejects > 0 && adapt.r.steps == fixed.r.steps);
-  assert((fixed.com - adapt.com).norm() < 1e-9);
+  // Only rounding separates them (the adaptive steps' times are sums, the fixed ones products):
+  // a state not restored would be off by millimetres.
+  assert((fixed.com - adapt.com).norm() < 1e-8);
   bool warned = false;
   for (const auto& w : adapt.r.warnings)
     warned = warned || w.find("step_tol not met") == 0 || w.find("options.step_tol not met") == 0;

@@ -13,8 +13,8 @@ namespace {
 inline void AddBlock(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c) {
   const int* base = &m.slot_base[3 * m.blk[static_cast<size_t>(a) * m.n + b]];
   double* x = jac.data();
-  for (int col = 0; col < 3; ++col)
-    for (int r = 0; r < 3; ++r) x[base[col] + r] += c(r, col);
+  // Each column's three rows are contiguous in the value array (sphere_model.cpp's slots).
+  for (int col = 0; col < 3; ++col) Eigen::Map<Vec3>(x + base[col]) += c.col(col);
 }
 inline void AddPair(const SphereModel& m, std::vector<double>& jac, int a, int b, const Mat3& c) {
   AddBlock(m, jac, a, a, c);
@@ -45,21 +45,24 @@ void RingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut
   // k g g^T in the Jacobian (the residual is exact; the curvature terms are left out).
   const double c_in = m.b_bend, c_out = m.k_in > 0 ? m.b_bend * m.k_out / m.k_in : 0.0;
   for (const Hinge& hg : m.hinges) {
-    const int ps[6] = {hg.a, hg.i, hg.j, hg.k, hg.b, hg.o};
+    const int ps[8] = {hg.a, hg.i, hg.j, hg.k, hg.b, hg.o, hg.p, hg.mi};
+    const int np = hg.p >= 0 ? 8 : 6;
+    const Vec3 xp = hg.p >= 0 ? Vec3(P3(q, hg.p)) : Vec3::Zero();
+    const Vec3 xm = hg.p >= 0 ? Vec3(P3(q, hg.mi)) : Vec3::Zero();
     HingeEval he = EvalHinge(P3(q, hg.a), P3(q, hg.i), P3(q, hg.j), P3(q, hg.k), P3(q, hg.b),
-                             P3(q, hg.o), true);
+                             P3(q, hg.o), true, &xp, &xm, hg.p >= 0 ? m.hinge_axis : 0.0);
     double rt = 0, rp = 0;
-    for (int z = 0; z < 6; ++z) {
+    for (int z = 0; z < np; ++z) {
       rt += he.gt[z].dot(P3(v, ps[z]));
       rp += he.gp[z].dot(P3(v, ps[z]));
     }
     const double ft = m.k_in * (he.theta - hg.theta0) + c_in * rt;
     const double fp = m.k_out * he.psi + c_out * rp;
-    for (int z = 0; z < 6; ++z) f.segment<3>(3 * ps[z]) -= ft * he.gt[z] + fp * he.gp[z];
+    for (int z = 0; z < np; ++z) f.segment<3>(3 * ps[z]) -= ft * he.gt[z] + fp * he.gp[z];
     if (out.jac) {
       const double at = h * h * m.k_in + h * c_in, ap = h * h * m.k_out + h * c_out;
-      for (int x = 0; x < 6; ++x)
-        for (int y = 0; y < 6; ++y) {
+      for (int x = 0; x < np; ++x)
+        for (int y = 0; y < np; ++y) {
           Mat3 c = at * he.gt[x] * he.gt[y].transpose() + ap * he.gp[x] * he.gp[y].transpose();
           AddBlock(m, *out.jac, ps[x], ps[y], c);
         }
@@ -244,9 +247,10 @@ void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
 }
 
 void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi) {
-  (void)m;
-  HingeEval he =
-      EvalHinge(P3(q, h.a), P3(q, h.i), P3(q, h.j), P3(q, h.k), P3(q, h.b), P3(q, h.o), false);
+  const Vec3 xp = h.p >= 0 ? Vec3(P3(q, h.p)) : Vec3::Zero();
+  const Vec3 xm = h.p >= 0 ? Vec3(P3(q, h.mi)) : Vec3::Zero();
+  HingeEval he = EvalHinge(P3(q, h.a), P3(q, h.i), P3(q, h.j), P3(q, h.k), P3(q, h.b), P3(q, h.o),
+                           false, &xp, &xm, h.p >= 0 ? m.hinge_axis : 0.0);
   *theta = he.theta;
   *psi = he.psi;
 }

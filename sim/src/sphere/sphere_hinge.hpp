@@ -27,16 +27,22 @@ constexpr double kMix = 0.5;  // weight of the chord x diameter normal (see abov
 
 struct HingeEval {
   double theta = 0, psi = 0;
-  Eigen::Vector3d gt[6], gp[6];
+  Eigen::Vector3d gt[8], gp[8];  // a, i, j, k, b, o, then the axis poles p, m (rings.normal_axis)
 };
 
 inline HingeEval EvalHinge(const Eigen::Vector3d& xa, const Eigen::Vector3d& xi,
                            const Eigen::Vector3d& xj, const Eigen::Vector3d& xk,
-                           const Eigen::Vector3d& xb, const Eigen::Vector3d& xo, bool grad) {
+                           const Eigen::Vector3d& xb, const Eigen::Vector3d& xo, bool grad,
+                           const Eigen::Vector3d* xp = nullptr, const Eigen::Vector3d* xm = nullptr,
+                           double c_axis = 0.0) {
   using V = Eigen::Vector3d;
   HingeEval h;
   const V A1 = xj - xa, B1 = xb - xj, A = xb - xa, B = xo - xj, d1 = xj - xi, d2 = xk - xj;
-  const V Nv = A1.cross(B1) + kMix * A.cross(B);
+  V Nv = A1.cross(B1) + kMix * A.cross(B);
+  // rings.normal_axis: plus c (x_p - x_m), the diameter between the two axial points off this
+  // ring (the ring's normal at rest): a term the ring's own crumpling cannot make vanish.
+  const bool axis = c_axis != 0.0 && xp != nullptr && xm != nullptr;
+  if (axis) Nv += c_axis * (*xp - *xm);
   const double nl = Nv.norm();
   const V n = Nv / nl;
   const V w = d1.cross(d2);
@@ -58,6 +64,8 @@ inline HingeEval EvalHinge(const Eigen::Vector3d& xa, const Eigen::Vector3d& xi,
   h.gt[3] = gd2;
   h.gt[4] = gB1 + gA;
   h.gt[5] = gB;
+  h.gt[6] = axis ? V(c_axis * gN) : V::Zero();
+  h.gt[7] = -h.gt[6];
   // psi
   V pd1 = -(n - e1 * e1.dot(n)) / l1;
   V pd2 = (n - e2 * e2.dot(n)) / l2;
@@ -69,6 +77,8 @@ inline HingeEval EvalHinge(const Eigen::Vector3d& xa, const Eigen::Vector3d& xi,
   h.gp[3] = pd2;
   h.gp[4] = pB1 + pA;
   h.gp[5] = pB;
+  h.gp[6] = axis ? V(c_axis * pN) : V::Zero();
+  h.gp[7] = -h.gp[6];
   return h;
 }
 

@@ -127,6 +127,22 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
       h.theta0 = 2.0 * M_PI / N;
       m.hinges.push_back(h);
     }
+  m.hinge_axis = rg.normal_axis * R;
+  if (m.hinge_axis > 0.0)
+    for (Hinge& h : m.hinges) {
+      // The two axial points not on this ring, ordered along the ring's rest normal.
+      int off[2], n_off = 0;
+      for (int k = 0; k < 6 && n_off < 2; ++k) {
+        const int ax = m.axial[k];
+        if (std::find(m.ring[h.ring].begin(), m.ring[h.ring].end(), ax) == m.ring[h.ring].end())
+          off[n_off++] = ax;
+      }
+      const Vec3 xa = pos[h.a], xj = pos[h.j], xb = pos[h.b];
+      const Vec3 nrest = (xj - xa).cross(xb - xj);
+      const bool up = nrest.dot(pos[off[0]] - pos[off[1]]) > 0;
+      h.p = up ? off[0] : off[1];
+      h.mi = up ? off[1] : off[0];
+    }
   // Out-of-plane stiffness: calibrated so that the discrete ring's lowest out-of-plane mode
   // (n = 2, the saddle) stores the Kirchhoff energy of the strip ring with twist free.
   {
@@ -139,8 +155,9 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
         p.z() += W * std::cos(2.0 * 2.0 * M_PI * k / N);
         return p;
       };
+      const Vec3 xp(0, 0, R), xm(0, 0, -R);  // the calibration ring lies in the x-y plane
       HingeEval he = EvalHinge(pt(j - N / 4), pt(j - 1), pt(j), pt(j + 1), pt(j + N / 4),
-                               pt(j + N / 2), false);
+                               pt(j + N / 2), false, &xp, &xm, m.hinge_axis);
       e += 0.5 * he.psi * he.psi;
     }
     m.k_out = rg.out_of_plane * KirchhoffOutOfPlane(R, m.ei_out, m.gj, 2) * W * W / e;
@@ -269,9 +286,10 @@ SphereModel CompileSphere(const SphereScene& sc, const std::vector<std::string>&
   for (int p = 0; p < m.n; ++p) couple(p, p);
   for (const Link& k : m.links) couple(k.i, k.j);
   for (const Hinge& h : m.hinges) {
-    const int ps[6] = {h.a, h.i, h.j, h.k, h.b, h.o};
-    for (int x : ps)
-      for (int y : ps) couple(x, y);
+    const int ps[8] = {h.a, h.i, h.j, h.k, h.b, h.o, h.p, h.mi};
+    const int np = h.p >= 0 ? 8 : 6;
+    for (int x = 0; x < np; ++x)
+      for (int y = 0; y < np; ++y) couple(ps[x], ps[y]);
   }
   for (const CoilSeg& sg : m.segs) couple(sg.i, sg.j);
   m.selfc = sc.contact;

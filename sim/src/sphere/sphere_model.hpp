@@ -29,6 +29,7 @@ struct Link {  // ring stretching between neighbours (Voigt)
 // (d1, d2) about its normal, the out-of-plane turn is n . (d2^ - d1^).
 struct Hinge {
   int a, i, j, k, b, o;
+  int p = -1, mi = -1;  // rings.normal_axis: the axial points off this ring (normal p - mi)
   int ring;
   double theta0;  // rad, rest in-plane turn (2 pi / N)
 };
@@ -54,7 +55,8 @@ struct SphereModel {
   std::array<std::vector<int>, 3> ring;  // particle index of ring point 0..N-1, per ring
   CoilParams cp;
   double k_stretch = 0, b_stretch = 0, k_in = 0, k_out = 0, b_bend = 0;
-  bool slack = true;                                      // coils carry tension only (coils.slack)
+  double hinge_axis = 0;  // m: rings.normal_axis times the radius (0: the local normal alone)
+  bool slack = true;      // coils carry tension only (coils.slack)
   double strip_width = 0, ei_in = 0, ei_out = 0, gj = 0;  // m, N*m^2 (docs/model-sphere.md)
   double gravity = 9.81;
   SelfContactDef selfc;  // ring points against the hub and each other (sphere_selfcontact.cpp)

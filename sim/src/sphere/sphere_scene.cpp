@@ -77,6 +77,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Quantity("rings.b_stretch", "damping", &rg.b_stretch, 0.0, 1e4);
   r.Quantity("rings.b_bend", "bend_damping", &rg.b_bend, 0.0, 10.0);
   r.Number("rings.out_of_plane", &rg.out_of_plane, 0.0, 100.0);
+  r.Number("rings.normal_axis", &rg.normal_axis, 0.0, 10.0);
   // The strip must be wider than thick (the width follows from the mass).
   const double width = rg.mass / 3.0 / (rg.density * 2.0 * M_PI * rg.radius * rg.thickness);
   if (width < rg.thickness)

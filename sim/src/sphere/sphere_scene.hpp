@@ -25,6 +25,9 @@ struct RingsDef {
   double b_bend = 0.0;        // N*m*s/rad, bending loss (off: steel; implicit Euler damps)
   double out_of_plane = 1.0;  // scale on the calibrated out-of-plane stiffness (0: isotropic
                               // hinge only, the failure mode the anisotropy test shows)
+  // Weight of the body-axis term in each hinge's reference normal (docs/model-sphere.md,
+  // "Ring bending"; 0: the local stencil alone, whose normal vanishes in jump_b's crumple).
+  double normal_axis = 1.0;
 };
 
 // Placement: the octant facing the ground at the start, and a yaw about the ground normal.
