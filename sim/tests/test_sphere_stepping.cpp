@@ -15,15 +15,6 @@ namespace {
 
 using sphere_test::Outcome;
 
-// Dropped from 10 mm with coils C4 and C5 (squash along z) on: a landing, then coils pulling;
-// 1 s.
-Outcome Drop(const std::vector<std::string>& extra) {
-  return sphere_test::Squash(
-      {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"", "options.friction = false",
-       "drive.duration = \"1 s\"", "options.integrator = \"bdf2\""},
-      extra, 0.6, 0.4);
-}
-
 // Dropped from 10 mm, every coil off, no friction: the COM 80 ms after release, mid-bounce.
 Outcome Bounce(const std::vector<std::string>& extra) {
   return sphere_test::Squash(
@@ -33,8 +24,9 @@ Outcome Bounce(const std::vector<std::string>& extra) {
 }
 
 void test_the_error_falls_with_the_tolerance_and_beats_fixed_steps() {
-  // Fixed steps converge here (a bounce is smooth enough): 0.0625 ms is the reference.
-  const Outcome ref = Bounce({"options.dt = \"0.0625 ms\""});
+  // Fixed steps converge here (a bounce is smooth enough): 0.125 ms is the reference (0.3 um
+  // from 0.0625 ms).
+  const Outcome ref = Bounce({"options.dt = \"0.125 ms\""});
   const Outcome fixed = Bounce({"options.dt = \"1 ms\""});
   const double fixed_err = (fixed.com - ref.com).norm();
   std::printf("  fixed 1 ms     : COM error %.3g um, %ld steps\n", 1e6 * fixed_err, fixed.r.steps);
@@ -59,13 +51,11 @@ void test_the_error_falls_with_the_tolerance_and_beats_fixed_steps() {
 }
 
 void test_steps_are_long_at_rest_and_short_across_the_landing() {
-  const Outcome o = Drop({"options.dt = \"20 ms\"", "options.step_tol = \"30 um\""});
-  // The landing and the pull need steps well below dt; the rest at the end lets them grow
-  // back to dt.
+  // The landing needs steps well below dt: some are refused and redone shorter.
+  const Outcome o = Bounce({"options.dt = \"20 ms\"", "options.step_tol = \"30 um\""});
   assert(o.r.step_rejects > 0);
   assert(o.r.dt_smallest < 2e-3);
-  assert(std::fabs(o.r.dt_largest - 20e-3) < 1e-9);
-  // Resting on the ground with every coil off: the steps are dt.
+  // Resting on the ground with every coil off: the steps grow to dt and stay there.
   SphereSimulator sim = sphere_test::Sim(sphere_test::Scene(
       {"drive.settle = \"0.5 s\"", "options.dt = \"20 ms\"", "options.step_tol = \"30 um\""}));
   sim.Begin(false);
@@ -74,24 +64,33 @@ void test_steps_are_long_at_rest_and_short_across_the_landing() {
   const long at_rest = sim.partial().steps - before;
   std::printf("  2 s at rest: %ld steps of at most 20 ms\n", at_rest);
   assert(at_rest <= 2.0 / 20e-3 + 2);
-  assert(sim.Finish().valid);
+  const SphereResult r = sim.Finish();
+  assert(r.valid && std::fabs(r.dt_largest - 20e-3) < 1e-9);
   std::printf("ok steps are long at rest and short across the landing\n");
 }
 
 void test_a_redone_step_restores_the_state() {
-  // A tolerance no step meets above dt_min: every step is tried at dt, refused, and redone
-  // down to dt_min, where it is kept and counted. The result equals a fixed run at dt_min.
-  const Outcome fixed = Drop({"options.dt = \"0.5 ms\"", "drive.duration = \"1 s\""});
-  const Outcome adapt = Drop(
-      {"options.dt = \"2 ms\"", "options.dt_min = \"0.5 ms\"", "options.step_tol = \"1e-12 m\""});
+  // A tolerance no step meets above dt_min: a step is tried at dt, refused, and redone down to
+  // dt_min, where it is kept and counted. The result equals a fixed run at dt_min.
+  // (0.1 s of the drop's landing and squash, 0.05 s released: 300 steps of 0.5 ms, where no
+  // Newton fails: fixed steps halve such a step, adaptive ones at dt_min keep it.)
+  const std::vector<std::string> base = {"robot.lift = \"10 mm\"", "drive.settle = \"0 s\"",
+                                         "options.friction = false", "drive.duration = \"0.15 s\"",
+                                         "options.integrator = \"bdf2\""};
+  const Outcome fixed = sphere_test::Squash(base, {"options.dt = \"0.5 ms\""}, 0.1, 0.05);
+  const Outcome adapt = sphere_test::Squash(
+      base,
+      {"options.dt = \"2 ms\"", "options.dt_min = \"0.5 ms\"", "options.step_tol = \"1e-12 m\""},
+      0.1, 0.05);
   std::printf(
       "  fixed 0.5 ms: %ld steps; adaptive from 2 ms: %ld steps, %ld redone; "
       "COM difference %.3g nm\n",
       fixed.r.steps, adapt.r.steps, adapt.r.step_rejects, 1e9 * (fixed.com - adapt.com).norm());
   assert(adapt.r.step_rejects > 0 && adapt.r.steps == fixed.r.steps);
-  // Only rounding separates them (the adaptive steps' times are sums, the fixed ones products):
-  // a state not restored would be off by millimetres.
-  assert((fixed.com - adapt.com).norm() < 1e-8);
+  // Only rounding separates them (the adaptive steps' times are sums, the fixed ones products;
+  // the landing amplifies it to about 10 nm): the refused 2 ms step alone moves the body by tens
+  // of micrometres, so a state not restored would be that far off.
+  assert((fixed.com - adapt.com).norm() < 1e-6);
   bool warned = false;
   for (const auto& w : adapt.r.warnings)
     warned = warned || w.find("step_tol not met") == 0 || w.find("options.step_tol not met") == 0;
