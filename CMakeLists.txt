@@ -19,6 +19,13 @@ option(SMA_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
 option(SMA_FUZZ "Build the libFuzzer targets in fuzz/ (clang; preset fuzz)" OFF)
 if(SMA_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # In C++ (the twin: Eigen code) UBSan's null and alignment checks guard every element access
+  # and cost half the compile time and most of the run time of the sanitized build (measured:
+  # sphere_forces.cpp 27.5 s to compile with them, 14.0 s without). There ASan itself reports a
+  # null dereference (SEGV with its stack), and Eigen's own asserts (on: no NDEBUG here) check
+  # its types' alignment. C (the firmware core, also inside the twin) keeps both checks: on a
+  # Cortex-M4 an unaligned LDRD or LDM faults.
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize=null,alignment>)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
