@@ -91,6 +91,7 @@ TomlDoc ReadSceneDoc(const std::string& text, const std::string& path,
       for (const auto& t : doc.tables) known = known || t == table;
       if (!known) doc.tables.push_back(table);
       doc.values[kv.first] = kv.second;
+      doc.overridden[kv.first] = o;
     }
   }
   return doc;
@@ -108,6 +109,9 @@ SceneReader::SceneReader(const TomlDoc& doc, std::vector<std::string> tables)
     : doc_(doc), tables_(std::move(tables)) {}
 
 void SceneReader::Fail(const std::string& key, const std::string& msg) const {
+  auto o = doc_.overridden.find(key);
+  if (o != doc_.overridden.end())
+    throw std::runtime_error("command line (" + o->second + "): " + key + ": " + msg);
   auto it = doc_.values.find(key);
   int line = it == doc_.values.end() ? 0 : it->second.line;
   throw std::runtime_error(doc_.file + ":" + std::to_string(line) + ": " + key + ": " + msg);

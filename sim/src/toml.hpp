@@ -26,6 +26,9 @@ class TomlDoc {
   std::string file;  // for messages
   std::map<std::string, TomlValue> values;
   std::vector<std::string> tables;  // table headers seen, in order
+  // Keys whose value came from an override (smatwin --set, --dt, ...): key -> the override's
+  // text, so that a message names the command line, not a line of the file.
+  std::map<std::string, std::string> overridden;
 
   bool has(const std::string& key) const { return values.count(key) != 0; }
 };
