@@ -89,6 +89,15 @@ def work_precision(quick: bool) -> None:
             )
             for tol in ["100 um", "30 um"]
         ]
+        # The factor's renewal threshold, in the same run: 2 was the default before 15 Dec.
+        cases += [
+            (
+                "bdf2",
+                "50 ms",
+                "Krylov (refactor 2), step_tol 100 um",
+                [*krylov, 'options.step_tol = "100 um"', "options.krylov_refactor = 2"],
+            )
+        ]
     for integ, dt, newton, extra in cases:
         r = best_of(
             1 if quick else 2,

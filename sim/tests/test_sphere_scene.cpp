@@ -93,8 +93,8 @@ void test_bad_keys_refused() {
     assert(std::fabs(sc.step_tol - 20e-6) < 1e-15 && std::fabs(sc.dt_min - 1e-4) < 1e-15);
     sc = ParseSphereScene(
         std::string(kBase), "good.toml",
-        {"options.krylov = true", "options.krylov_tol = 1e-3", "options.krylov_refactor = 4"});
-    assert(sc.krylov && sc.krylov_tol == 1e-3 && sc.krylov_refactor == 4);
+        {"options.krylov = true", "options.krylov_tol = 1e-3", "options.krylov_refactor = 5"});
+    assert(sc.krylov && sc.krylov_tol == 1e-3 && sc.krylov_refactor == 5);
   }
   std::string e;
   try {

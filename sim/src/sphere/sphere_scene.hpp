@@ -62,7 +62,7 @@ struct SphereScene {
   // differences of the residual), preconditioned by the LDL^T factor, which may then be stale.
   bool krylov = false;
   double krylov_tol = 1e-2;  // options.krylov_tol: GMRES's relative residual per direction
-  int krylov_refactor = 2;   // options.krylov_refactor: more GMRES iterations renew the factor
+  int krylov_refactor = 4;   // options.krylov_refactor: more GMRES iterations renew the factor
 };
 
 // True when the scene file has `[robot] kind = "sphere"` (main.cpp dispatches on it). Reads

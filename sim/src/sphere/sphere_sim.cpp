@@ -473,7 +473,9 @@ bool SphereSimulator::StepImplicit(double h_step) {
       res_.krylov_iters += g.iterations;
       krylov_ok = g.converged;
       // Many iterations: the factor no longer resembles J; a new one pays from the next
-      // iteration on (a factorisation costs about 7 GMRES iterations here).
+      // iteration on (a factorisation costs about 7 GMRES iterations here). The default 4
+      // against 2 on the transition (BDF2, adaptive): 1578 factorisations instead of 2661 and
+      // 23212 GMRES iterations instead of 18628, 18 % less CPU (bench/twin_sphere.py --only wp).
       if (g.iterations > scene_.krylov_refactor) precond_stale_ = true;
       return dv_.allFinite();
     }
