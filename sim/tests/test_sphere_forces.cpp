@@ -139,6 +139,54 @@ void test_hinge_survives_a_cap_folded_past_its_chord() {
 
 }  // namespace
 
+// A joint folded through 180 degrees: atan2 wraps from +pi to -pi there. Tracked from the last
+// step's angle (SphereState::theta), the angle passes pi continuously, the hinge energy is
+// continuous and its moment keeps opposing the fold; on atan2's range it flipped (the cause of a
+// 0.05 mm strip's collapse after jump_b's release, docs/model-sphere.md).
+void test_a_joint_folded_past_180_degrees_keeps_resisting() {
+  assert(UnwrapAngle(1.0, 0.5) == 1.0);                    // within pi: exactly atan2's value
+  assert(UnwrapAngle(-M_PI + 1e-3, M_PI - 1e-3) > M_PI);   // passed +pi
+  assert(UnwrapAngle(M_PI - 1e-3, -M_PI + 1e-3) < -M_PI);  // passed -pi
+  assert(std::fabs(UnwrapAngle(-3.0, 9.0) - (-3.0 + 4 * M_PI)) < 1e-12);  // two turns on
+  SphereScene sc = sphere_test::Scene({});
+  SphereModel m = CompileSphere(sc, SphereChannelNames(), {});
+  SphereState s = InitialSphereState(m);
+  const Hinge& hg = m.hinges[5];
+  // Swing joint j's neighbour k about j in the joint's plane, from 170 to 190 degrees of turn:
+  // the in-plane angle passes pi at 180.
+  const Vec3 xi = P3(s.q, hg.i), xj = P3(s.q, hg.j), xk = P3(s.q, hg.k);
+  const Vec3 d1 = (xj - xi).normalized(), l2 = xk - xj;
+  Vec3 nrm = d1.cross(l2).normalized();
+  double th0, ps0;
+  HingeAngles(m, s.q, hg, &th0, &ps0);
+  if (th0 < 0) nrm = -nrm;  // turning about nrm increases theta
+  const Vec3 perp = nrm.cross(d1);
+  double e_prev = -1, th_prev = 0;
+  int crossed = 0;
+  for (double deg = 170; deg <= 190.01; deg += 1.0) {
+    const double a = deg * M_PI / 180;
+    s.q.segment<3>(3 * hg.k) = xj + l2.norm() * (std::cos(a) * d1 + std::sin(a) * perp);
+    double raw, ps;
+    HingeAngles(m, s.q, hg, &raw, &ps);
+    SphereUpdateHingeAngles(m, s);
+    const double th = s.theta[&hg - m.hinges.data()];
+    crossed += raw < 0 && th > 0;
+    assert(std::fabs(th - a) < 0.05);  // the turn itself, beyond pi too
+    if (e_prev >= 0) {
+      assert(th > th_prev);
+      // energy continuous and rising as the fold deepens (the hinge's own term dominates it)
+      const double e = ComputeSphereEnergy(m, s).hinge;
+      assert(e > e_prev && e - e_prev < 0.05 * e_prev);
+      e_prev = e;
+    } else {
+      e_prev = ComputeSphereEnergy(m, s).hinge;
+    }
+    th_prev = th;
+  }
+  assert(crossed >= 5);  // the sweep really passed atan2's wrap
+  std::printf("ok a joint folded past 180 degrees keeps resisting\n");
+}
+
 int main() {
   setvbuf(stdout, nullptr, _IONBF, 0);
   test_internal_forces_balance();
@@ -146,5 +194,6 @@ int main() {
   test_the_axis_term_keeps_the_normal_where_the_local_one_vanishes();
   test_hinge_survives_concave_joint();
   test_hinge_survives_a_cap_folded_past_its_chord();
+  test_a_joint_folded_past_180_degrees_keeps_resisting();
   return 0;
 }

@@ -44,7 +44,8 @@ void RingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut
   // Hinges: E = 1/2 k_in (theta - theta0)^2 + 1/2 k_out psi^2; Gauss-Newton stiffness
   // k g g^T in the Jacobian (the residual is exact; the curvature terms are left out).
   const double c_in = m.b_bend, c_out = m.k_in > 0 ? m.b_bend * m.k_out / m.k_in : 0.0;
-  for (const Hinge& hg : m.hinges) {
+  for (size_t hi = 0; hi < m.hinges.size(); ++hi) {
+    const Hinge& hg = m.hinges[hi];
     const int ps[8] = {hg.a, hg.i, hg.j, hg.k, hg.b, hg.o, hg.p, hg.mi};
     const int np = hg.p >= 0 ? 8 : 6;
     const Vec3 xp = hg.p >= 0 ? Vec3(P3(q, hg.p)) : Vec3::Zero();
@@ -56,7 +57,8 @@ void RingForces(const SphereModel& m, const Vec& q, const Vec& v, SphereForceOut
       rt += he.gt[z].dot(P3(v, ps[z]));
       rp += he.gp[z].dot(P3(v, ps[z]));
     }
-    const double ft = m.k_in * (he.theta - hg.theta0) + c_in * rt;
+    const double th = out.theta_ref ? UnwrapAngle(he.theta, (*out.theta_ref)[hi]) : he.theta;
+    const double ft = m.k_in * (th - hg.theta0) + c_in * rt;
     const double fp = m.k_out * he.psi + c_out * rp;
     for (int z = 0; z < np; ++z) f.segment<3>(3 * ps[z]) -= ft * he.gt[z] + fp * he.gp[z];
     if (out.jac) {
@@ -246,6 +248,20 @@ void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
   }
 }
 
+double UnwrapAngle(double raw, double ref) {
+  const double d = raw - ref;
+  if (std::fabs(d) <= M_PI) return raw;
+  return raw - 2.0 * M_PI * std::round(d / (2.0 * M_PI));
+}
+
+void SphereUpdateHingeAngles(const SphereModel& m, SphereState& s) {
+  for (size_t i = 0; i < m.hinges.size(); ++i) {
+    double th, ps;
+    HingeAngles(m, s.q, m.hinges[i], &th, &ps);
+    s.theta[i] = UnwrapAngle(th, s.theta[i]);
+  }
+}
+
 void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi) {
   const Vec3 xp = h.p >= 0 ? Vec3(P3(q, h.p)) : Vec3::Zero();
   const Vec3 xm = h.p >= 0 ? Vec3(P3(q, h.mi)) : Vec3::Zero();
@@ -263,9 +279,11 @@ SphereEnergy ComputeSphereEnergy(const SphereModel& m, const SphereState& s) {
     const double dl = (P3(s.q, k.j) - P3(s.q, k.i)).norm() - k.rest;
     e.ring += 0.5 * m.k_stretch * dl * dl;
   }
-  for (const Hinge& h : m.hinges) {
+  for (size_t i = 0; i < m.hinges.size(); ++i) {
+    const Hinge& h = m.hinges[i];
     double th, ps;
     HingeAngles(m, s.q, h, &th, &ps);
+    if (s.theta.size() == m.hinges.size()) th = UnwrapAngle(th, s.theta[i]);
     e.hinge += 0.5 * m.k_in * (th - h.theta0) * (th - h.theta0) + 0.5 * m.k_out * ps * ps;
   }
   for (size_t g = 0; g < m.segs.size(); ++g) {

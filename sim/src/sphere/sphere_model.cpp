@@ -335,6 +335,11 @@ SphereState InitialSphereState(const SphereModel& m) {
   s.force = Vec::Zero(static_cast<int>(m.coils.size()));
   s.anchors.assign(m.n_shell, Anchor3());
   for (int p = 0; p < m.n_shell; ++p) s.anchors[p].a = P3(m.q0, p);
+  s.theta.resize(m.hinges.size());
+  for (size_t i = 0; i < m.hinges.size(); ++i) {
+    double ps;
+    HingeAngles(m, s.q, m.hinges[i], &s.theta[i], &ps);
+  }
   return s;
 }
 

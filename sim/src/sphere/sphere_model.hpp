@@ -94,6 +94,11 @@ struct SphereState {
   // implicit Euler, as the first one and one after a step-length jump are).
   Vec q_prev, v_prev, xd_prev;
   double h_prev = 0.0;
+  // Per hinge, its in-plane angle at the last accepted step, unwrapped (may pass +-pi): the
+  // hinge's angle is tracked continuously from it (UnwrapAngle), so that a joint folded past
+  // 180 degrees keeps resisting instead of its atan2 wrapping to -pi, which flipped the
+  // restoring moment and fed the fold.
+  std::vector<double> theta;
 };
 
 // Builds the robot, wires each coil to the table channel of the same name (channel_names;
@@ -119,6 +124,7 @@ struct SphereForceOut {
   std::vector<uint8_t>* stick_mode = nullptr;
   bool freeze = false;
   const std::vector<std::pair<int, int>>* ring_pairs = nullptr;  // ring-ring candidates
+  const std::vector<double>* theta_ref = nullptr;  // SphereState::theta (null: atan2's range)
 };
 
 // All forces at (q, v) with dashpot lengths xd (start of step) and coil forces F; f is
@@ -139,6 +145,11 @@ SphereEnergy ComputeSphereEnergy(const SphereModel& m, const SphereState& s);
 
 // Hinge measures at joint h (tests): in-plane turn theta and out-of-plane turn psi.
 void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi);
+// The angle `raw` (atan2's range) moved by whole turns to within pi of `ref`; exactly `raw`
+// when it already is (so that runs whose joints never fold past 180 degrees are unchanged).
+double UnwrapAngle(double raw, double ref);
+// s.theta from s.q, each hinge unwrapped against its previous value (after every accepted step).
+void SphereUpdateHingeAngles(const SphereModel& m, SphereState& s);
 
 // Self-contact (sphere_selfcontact.cpp): the particle pairs it may couple (Jacobian pattern),
 // its forces (implicit form, added into out), energy, and the closest ring point to the centre.

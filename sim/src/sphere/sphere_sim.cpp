@@ -275,6 +275,7 @@ bool SphereSimulator::AfterStep(bool ok, double h) {
     if (m.cp.stop_hi && s_.xd[g] > m.segs[g].xd0) s_.xd[g] = m.segs[g].xd0;
   }
   SphereUpdateAnchors(m, s_.q, s_.v, s_.anchors);
+  SphereUpdateHingeAngles(m, s_);
   if (!s_.q.allFinite() || !s_.v.allFinite()) {
     res_.valid = false;
     res_.warnings.push_back("NaN in the state at t = " + Fmt(s_.t) + " s: run stopped");
@@ -423,6 +424,7 @@ bool SphereSimulator::StepImplicit(double h_step) {
   out.stick_mode = &stick_mode_;
   SelfContactCandidates(m, s.q, s.v, h, scan_, ring_pairs_);
   out.ring_pairs = &ring_pairs_;
+  out.theta_ref = &s.theta;
   // r(v) = M (v - v^) - h f(q^ + h v, v); with `jac` also its Jacobian (into jx_).
   auto eval = [&](const Vec& v, Vec& r, bool jac) {
     qk_ = *qb + h * v;
@@ -609,6 +611,7 @@ bool SphereSimulator::StepSplit(double h, int depth) {
   b.v = s_.v;
   b.xd = s_.xd;
   b.anchors = s_.anchors;
+  b.theta = s_.theta;
   if (scene_.bdf2) {
     b.q_prev = s_.q_prev;
     b.v_prev = s_.v_prev;
@@ -622,6 +625,7 @@ bool SphereSimulator::StepSplit(double h, int depth) {
   s_.v = b.v;
   s_.xd = b.xd;
   s_.anchors = b.anchors;
+  s_.theta = b.theta;
   if (scene_.bdf2) {
     s_.q_prev = b.q_prev;
     s_.v_prev = b.v_prev;
@@ -636,6 +640,7 @@ bool SphereSimulator::StepSplit(double h, int depth) {
     if (m.cp.stop_hi && s_.xd[k] > m.segs[g].xd0) s_.xd[k] = m.segs[g].xd0;
   }
   SphereUpdateAnchors(m, s_.q, s_.v, s_.anchors);
+  SphereUpdateHingeAngles(m, s_);
   tau_ = tau0 + 0.5 * h;
   ok = StepSplit(0.5 * h, depth + 1) && ok;
   tau_ = tau0;
