@@ -195,18 +195,27 @@ def paper(quick: bool) -> None:
     jv = variants + (JUMP_VARIANTS[:1] if quick else JUMP_VARIANTS)
     for name, extra in jv:
         for sc in ("a", "b"):
-            r = run(SCENES / f"sphere-jump-{sc}.toml", *sets(*extra))
+            scene = SCENES / f"sphere-jump-{sc}.toml"
+            r = run(scene, *sets(*extra))
+            note = ""
+            if not r["valid"]:
+                # A stopped run at the scenes' 2 ms is retried at 1 ms: a reading that runs
+                # there is step-limited, one that stops again is not (the row says which).
+                note = f"at 2 ms {why_invalid(r)}; dt 1 ms"
+                cpu = r["cpu_s"]
+                r = run(scene, "--dt", "1 ms", *sets(*extra))
+                r["cpu_s"] += cpu
             hub = r.get("min_hub_distance_mm")
             hub_s = f"{hub:.1f}" if hub is not None else "-"
             if not r["valid"]:
                 print(
                     f"| {name} | jump_{sc} | - | - | - | {hub_s} | {r['cpu_s']:.1f} | "
-                    f"{why_invalid(r)} |"
+                    f"{note}: {why_invalid(r)} |"
                 )
                 continue
             print(
                 f"| {name} | jump_{sc} | {r['jump_height_mm']:.1f} | {r['clearance_mm']:.1f} | "
-                f"{r['horizontal_mm']:.1f} | {hub_s} | {r['cpu_s']:.1f} | |"
+                f"{r['horizontal_mm']:.1f} | {hub_s} | {r['cpu_s']:.1f} | {note} |"
             )
 
 
