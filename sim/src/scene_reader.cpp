@@ -111,7 +111,7 @@ SceneReader::SceneReader(const TomlDoc& doc, std::vector<std::string> tables)
 void SceneReader::Fail(const std::string& key, const std::string& msg) const {
   auto o = doc_.overridden.find(key);
   if (o != doc_.overridden.end())
-    throw std::runtime_error("command line (" + o->second + "): " + key + ": " + msg);
+    throw std::runtime_error("--set " + o->second + ": " + key + ": " + msg);
   auto it = doc_.values.find(key);
   int line = it == doc_.values.end() ? 0 : it->second.line;
   throw std::runtime_error(doc_.file + ":" + std::to_string(line) + ": " + key + ": " + msg);

@@ -27,7 +27,8 @@ class TomlDoc {
   std::map<std::string, TomlValue> values;
   std::vector<std::string> tables;  // table headers seen, in order
   // Keys whose value came from an override (smatwin --set, --dt, ...): key -> the override's
-  // text, so that a message names the command line, not a line of the file.
+  // text, so that a message names it ("--set TEXT: key: ...", as the override's syntax errors
+  // do), not a line of the file.
   std::map<std::string, std::string> overridden;
 
   bool has(const std::string& key) const { return values.count(key) != 0; }

@@ -87,8 +87,8 @@ void test_overrides_replace_keys() {
   std::printf("ok overrides\n");
 }
 
-// smatwin --dt "1ms" is an override: its error names the command line, not line 1 of the file.
-void test_an_override_error_names_the_command_line_not_the_file() {
+// smatwin --dt "1ms" is an override: its error names the override, not line 1 of the file.
+void test_an_override_error_names_the_override_not_the_file() {
   std::string e;
   try {
     ParseScene(std::string(kMin) + "[options]\ndt = \"1 ms\"\n", "scene.toml",
@@ -97,14 +97,14 @@ void test_an_override_error_names_the_command_line_not_the_file() {
     e = ex.what();
   }
   assert(e ==
-         "command line (options.dt = \"1ms\"): options.dt: expected a duration like "
+         "--set options.dt = \"1ms\": options.dt: expected a duration like "
          "\"1 ms\", got \"1ms\"");
   try {
     ParseScene(kMin, "scene.toml", {"options.dtt = \"5 ms\""});
   } catch (const std::runtime_error& ex) {
     e = ex.what();
   }
-  assert(e == "command line (options.dtt = \"5 ms\"): options.dtt: unknown key");
+  assert(e == "--set options.dtt = \"5 ms\": options.dtt: unknown key");
   std::printf("ok override errors\n");
 }
 
@@ -157,7 +157,7 @@ int main() {
   test_defaults_are_the_paper_parameters();
   test_errors_name_file_line_and_key();
   test_overrides_replace_keys();
-  test_an_override_error_names_the_command_line_not_the_file();
+  test_an_override_error_names_the_override_not_the_file();
   test_quantity_needs_exactly_one_space_and_a_known_unit();
   test_shipped_scenes_parse();
   test_nan_and_inf_are_not_integers();
