@@ -44,11 +44,14 @@ def work_precision(quick: bool) -> None:
     # The reference is BDF2 (second order) at a quarter millisecond: implicit Euler at 0.5 ms,
     # the earlier reference, is itself 1.5 % off it in displacement.
     ref_dt = "0.5 ms" if quick else "0.25 ms"
+    # Every row states its stepping: the scene's own (BDF2, adaptive, Krylov since 15 Dec) is
+    # the "Krylov, step_tol 100 um" row; the others fix dt and use the direct Newton unless set.
+    fixed = ['options.step_tol = "0 m"', "options.krylov = false"]
     ref = run(
         TRANSITION,
         "--dt",
         ref_dt,
-        *sets('options.newton_tol = "1e-9 m"', 'options.integrator = "bdf2"'),
+        *sets(*fixed, 'options.newton_tol = "1e-9 m"', 'options.integrator = "bdf2"'),
     )
     print(
         f"\n### Transition S111 -> S-1-11, 24 s (reference: BDF2, dt {ref_dt}, "
@@ -104,7 +107,7 @@ def work_precision(quick: bool) -> None:
             TRANSITION,
             "--dt",
             dt,
-            *sets(f'options.integrator = "{integ}"', *extra),
+            *sets(*fixed, f'options.integrator = "{integ}"', *extra),
         )
         label = f"{integ}, {dt}, {newton}"
         if not r["valid"]:
