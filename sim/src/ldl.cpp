@@ -4,6 +4,8 @@
 #include <Eigen/LU>
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCore>
+#include <algorithm>
+#include <utility>
 #include <stdexcept>
 #include <string>
 
@@ -70,6 +72,30 @@ void BlockLdl<B>::Analyze(const Csc& a) {
     }
   }
   for (int k = 0; k < nb; ++k) lp_[k + 1] = lp_[k] + lnz_[k];
+  // Row structure of L: the same etree walk again, now noting where Factor will put each
+  // block (row k's block in column i is that column's entry after those of the rows before k).
+  rp_.assign(nb + 1, 0);
+  rcol_.assign(lp_[nb], 0);
+  rpos_.assign(lp_[nb], 0);
+  std::fill(lnz_.begin(), lnz_.end(), 0);
+  for (int k = 0; k < nb; ++k) {
+    flag_[k] = k;
+    int t = rp_[k];
+    const int kk = perm_[k];
+    for (int p = ap_[kk]; p < ap_[kk + 1]; ++p)
+      for (int i = pinv_[ai_[p]]; i < k && flag_[i] != k; i = parent_[i]) {
+        flag_[i] = k;
+        rcol_[t] = i;
+        rpos_[t++] = lp_[i] + lnz_[i]++;
+      }
+    rp_[k + 1] = t;
+    // Columns ascending; a column's slot grows with the column, so sort the pairs by it.
+    std::vector<std::pair<int, int>> row;
+    for (int u = rp_[k]; u < t; ++u) row.emplace_back(rcol_[u], rpos_[u]);
+    std::sort(row.begin(), row.end());
+    for (int u = rp_[k]; u < t; ++u)
+      rcol_[u] = row[u - rp_[k]].first, rpos_[u] = row[u - rp_[k]].second;
+  }
   li_.assign(lp_[nb], 0);
   lx_.assign(lp_[nb], Blk::Zero());
   dinv_.assign(nb, Blk::Zero());
@@ -145,10 +171,11 @@ void BlockLdl<B>::Solve(double* x) const {
   const int *lp = lp_.data(), *li = li_.data(), *perm = perm_.data();
   const Blk *lx = lx_.data(), *dinv = dinv_.data();
   BVec* w = work_.data();
-  for (int k = 0; k < nb; ++k) w[k] = Eigen::Map<const BVec>(x + B * perm[k]);
-  for (int j = 0; j < nb; ++j) {
-    const BVec wj = w[j];
-    for (int p = lp[j]; p < lp[j + 1]; ++p) w[li[p]].noalias() -= lx[p] * wj;
+  const int *rp = rp_.data(), *rcol = rcol_.data(), *rpos = rpos_.data();
+  for (int k = 0; k < nb; ++k) {
+    BVec wk = Eigen::Map<const BVec>(x + B * perm[k]);
+    for (int t = rp[k]; t < rp[k + 1]; ++t) wk.noalias() -= lx[rpos[t]] * w[rcol[t]];
+    w[k] = wk;
   }
   for (int j = 0; j < nb; ++j) {
     if constexpr (B == 1)

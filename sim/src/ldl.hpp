@@ -47,6 +47,10 @@ class BlockLdl {
   std::vector<int> ap_, ai_;  // block pattern of A (both triangles), block columns
   std::vector<int> aoff_;     // per scalar entry of the analysed Csc: its place in ax_
   std::vector<int> perm_, pinv_, lp_, parent_, lnz_, li_, flag_, pattern_;
+  // L by rows for the forward solve, which then gathers into a register instead of scattering
+  // into memory: row k's blocks are lx_[rpos_[t]] in columns rcol_[t], t in [rp_[k], rp_[k+1]),
+  // columns ascending (the column sweep's order of updates, so the rounding is the same).
+  std::vector<int> rp_, rcol_, rpos_;
   AVec<Blk> ax_, lx_, dinv_, y_;  // dinv_: D_k^-1 (B = 1: d_k itself, divided by)
   mutable AVec<BVec> work_;
 };
