@@ -4,7 +4,7 @@ figures (climbs 6 and 10 degrees, jumps 70 and 180 mm) beside the twin's, with t
 sensitivity to the estimated parameters (strip thickness, masses, stretch penalty). Prints
 markdown tables (docs/validation-sphere.md).
 
-    .venv/bin/python bench/twin_sphere.py [--quick] [--only wp|paper]
+    .venv/bin/python bench/twin_sphere.py [--quick] [--only wp|paper|slopes|jumps]
 """
 
 from __future__ import annotations
@@ -44,9 +44,14 @@ def work_precision(quick: bool) -> None:
     # The reference is BDF2 (second order) at a quarter millisecond: implicit Euler at 0.5 ms,
     # the earlier reference, is itself 1.5 % off it in displacement.
     ref_dt = "0.5 ms" if quick else "0.25 ms"
-    # Every row states its stepping: the scene's own (BDF2, adaptive, Krylov since 15 Dec) is
-    # the "Krylov, step_tol 100 um" row; the others fix dt and use the direct Newton unless set.
-    fixed = ['options.step_tol = "0 m"', "options.krylov = false"]
+    # Every row states its stepping: the scene's own (BDF2, adaptive, Krylov, Newton tol 10 um)
+    # is the "Krylov, step_tol 100 um, Newton tol 10 um" row; the others fix dt, use the direct
+    # Newton and its default tolerance 0.1 um unless set.
+    fixed = [
+        'options.step_tol = "0 m"',
+        "options.krylov = false",
+        'options.newton_tol = "1e-7 m"',
+    ]
     ref = run(
         TRANSITION,
         "--dt",
@@ -83,6 +88,17 @@ def work_precision(quick: bool) -> None:
     cases += [("bdf2", dt, "Krylov", krylov) for dt in kry]
     cases += [("implicit_euler", "5 ms", "Krylov", krylov)]
     if not quick:  # adaptive steps (options.step_tol), dt the longest
+        scene = [*krylov, 'options.step_tol = "100 um"', 'options.newton_tol = "10 um"']
+        cases += [("bdf2", "50 ms", "Krylov, step_tol 100 um, Newton tol 10 um", scene)]
+        # In the same run: without the early refusal, and at the default Newton tolerance.
+        cases += [
+            (
+                "bdf2",
+                "50 ms",
+                "Krylov, step_tol 100 um, Newton tol 10 um, no early refusal",
+                [*scene, "options.step_abort = false"],
+            )
+        ]
         cases += [
             (
                 "bdf2",
@@ -124,6 +140,57 @@ def work_precision(quick: bool) -> None:
             f"{r['rotation_deg']:.2f} | {r['octant_end']} | {ed:.2f} | {eo:.2f} | "
             f"{r['cpu_s']:.2f} | {r['steps']} | {r['factorizations']} | "
             f"{r['krylov_iters']} |"
+        )
+    if not quick:
+        scatter(ref, fixed, ref_dt)
+
+
+def scatter(ref: dict, fixed: list[str], ref_dt: str) -> None:
+    """How far a run's error moves when its setting moves a little: stick/slip turns on events
+    that small differences flip, so one row's error is one draw. The scene's setting with
+    step_tol and dt nudged, and the reference's own integrator at other fine steps."""
+    print(
+        "\n#### Scatter: the scene's setting nudged (BDF2 adaptive, Krylov, Newton tol 10 um), "
+        "and the reference at other fine steps\n"
+    )
+    print(
+        "| setting | disp. error % | orient. error % | CPU s | residual evaluations |"
+    )
+    print("|---|---|---|---|---|")
+    rows = []
+    for tol in ["90 um", "100 um", "110 um"]:
+        for dt in ["40 ms", "50 ms"]:
+            r = run(
+                TRANSITION,
+                "--dt",
+                dt,
+                *sets('options.step_tol = "' + tol + '"'),
+            )
+            ed, eo = errors(r, ref)
+            rows.append((ed, eo, r["cpu_s"]))
+            print(
+                f"| step_tol {tol}, dt {dt} | {ed:.2f} | {eo:.2f} | {r['cpu_s']:.2f} | "
+                f"{r['force_evals']} |"
+            )
+    med = sorted(rows)[len(rows) // 2]
+    print(
+        f"| **all six** | median {med[0]:.2f}, max {max(x[0] for x in rows):.2f} | "
+        f"max {max(x[1] for x in rows):.2f} | median "
+        f"{sorted(x[2] for x in rows)[len(rows) // 2]:.2f} | |"
+    )
+    for dt in ["0.2 ms", "0.3 ms", "0.5 ms"]:
+        r = run(
+            TRANSITION,
+            "--dt",
+            dt,
+            *sets(
+                *fixed, 'options.newton_tol = "1e-9 m"', 'options.integrator = "bdf2"'
+            ),
+        )
+        ed, eo = errors(r, ref)
+        print(
+            f"| reference's integrator at {dt} (against {ref_dt}) | {ed:.2f} | {eo:.2f} | "
+            f"{r['cpu_s']:.2f} | {r['force_evals']} |"
         )
 
 
@@ -167,8 +234,15 @@ def why_invalid(r: dict) -> str:
     return w.replace("blow-up: a particle reached", "stopped:").split(" (limit")[0]
 
 
-def paper(quick: bool) -> None:
+def paper(quick: bool, parts: tuple[str, ...] = ("slopes", "jumps")) -> None:
     variants = VARIANTS[:3] if quick else VARIANTS
+    if "slopes" in parts:
+        slopes(variants)
+    if "jumps" in parts:
+        jumps(variants, quick)
+
+
+def slopes(variants: list[tuple[str, list[str]]]) -> None:
     print("\n### Slopes: climb_x (Fig. 24-(b) design), 48 s (two transitions)\n")
     print("paper (hardware): the sphere climbs 6 and 10 degree slopes.\n")
     print(
@@ -188,6 +262,9 @@ def paper(quick: bool) -> None:
                 f"| {name} | {deg} deg | {r['climb_mm']:+.1f} | {r['rise_mm']:+.1f} | "
                 f"{r['octant_end']} | {r['cpu_s']:.1f} | {note} |"
             )
+
+
+def jumps(variants: list[tuple[str, list[str]]], quick: bool) -> None:
     print("\n### Jumps: jump_a (Fig. 27-(a)) and jump_b (Fig. 27-(b)), from S11-1\n")
     print("paper (hardware): 70 mm (jump_a) and 180 mm (jump_b).\n")
     print(
@@ -225,13 +302,17 @@ def paper(quick: bool) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer points (about 1 min)")
-    ap.add_argument("--only", choices=["wp", "paper"], help="one part only")
+    ap.add_argument(
+        "--only",
+        choices=["wp", "paper", "slopes", "jumps"],
+        help="one part only (paper: slopes and jumps)",
+    )
     a = ap.parse_args()
     need_build()
     if a.only in (None, "wp"):
         work_precision(a.quick)
-    if a.only in (None, "paper"):
-        paper(a.quick)
+    if a.only in (None, "paper", "slopes", "jumps"):
+        paper(a.quick, ("slopes", "jumps") if a.only in (None, "paper") else (a.only,))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 // Sphere step-length control (options.step_tol): its error falls with the tolerance, it takes
-// the longest steps at rest and short ones across a landing, and a redone step leaves no trace.
+// the longest steps at rest and short ones across a landing, a redone step leaves no trace, and
+// giving up early on a step (options.step_abort) saves work without losing accuracy.
 // Friction is off in these scenes: with stick/slip the end state scatters with the step length
 // by more than the errors compared here, fixed or adaptive (docs/validation-sphere.md).
 #include <cassert>
@@ -98,6 +99,33 @@ void test_a_redone_step_restores_the_state() {
   std::printf("ok a redone step leaves no trace in the state\n");
 }
 
+void test_giving_up_early_on_a_step_saves_newton_iterations_and_keeps_the_error() {
+  // The bounce at 100 um, Newton solving every step to the end or giving up on one whose iterate
+  // is already too far from the prediction (options.step_abort). After the first early refusal
+  // the runs part (the controller sizes the retry from the iterate's distance, not the converged
+  // one's), so they are compared by their error against the fine reference and by their work.
+  const Outcome ref = Bounce({"options.dt = \"0.125 ms\""});
+  const std::vector<std::string> adapt = {"options.dt = \"20 ms\"",
+                                          "options.step_tol = \"100 um\""};
+  std::vector<std::string> full = adapt;
+  full.push_back("options.step_abort = false");
+  const Outcome on = Bounce(adapt), off = Bounce(full);
+  const double e_on = (on.com - ref.com).norm(), e_off = (off.com - ref.com).norm();
+  std::printf(
+      "  solved to the end: %ld Newton iterations, %ld steps redone, COM error %.3g um\n"
+      "  giving up early  : %ld Newton iterations, %ld steps redone (%ld early), COM error "
+      "%.3g um\n",
+      off.r.newton_iters, off.r.step_rejects, 1e6 * e_off, on.r.newton_iters, on.r.step_rejects,
+      on.r.step_aborts, 1e6 * e_on);
+  assert(off.r.step_aborts == 0 && on.r.step_aborts > 0);
+  assert(on.r.newton_iters < off.r.newton_iters);
+  // Giving up too eagerly (steps the error test would keep) would cost iterations in the
+  // shorter retries, caught above; giving up on steps that then converge far off would show
+  // here. The bound is step_tol-sized, not a ratio: the errors are tens of um either way.
+  assert(e_on < e_off + 20e-6);
+  std::printf("ok giving up early on a step saves Newton iterations and keeps the error\n");
+}
+
 }  // namespace
 
 int main() {
@@ -105,5 +133,6 @@ int main() {
   test_the_error_falls_with_the_tolerance_and_beats_fixed_steps();
   test_steps_are_long_at_rest_and_short_across_the_landing();
   test_a_redone_step_restores_the_state();
+  test_giving_up_early_on_a_step_saves_newton_iterations_and_keeps_the_error();
   return 0;
 }

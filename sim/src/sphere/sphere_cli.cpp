@@ -63,8 +63,8 @@ std::string SphereResultJson(const SphereScene& sc, const std::string& table,
     << ", \"cpu_s\": " << JsonNum(r.cpu_s) << ", \"steps\": " << r.steps
     << ", \"newton_iters\": " << r.newton_iters << ", \"force_evals\": " << r.force_evals
     << ", \"factorizations\": " << r.factorizations << ", \"step_splits\": " << r.step_splits
-    << ", \"step_rejects\": " << r.step_rejects << ", \"krylov_iters\": " << r.krylov_iters
-    << ", \"dt_smallest_s\": " << JsonNum(r.dt_smallest)
+    << ", \"step_rejects\": " << r.step_rejects << ", \"step_aborts\": " << r.step_aborts
+    << ", \"krylov_iters\": " << r.krylov_iters << ", \"dt_smallest_s\": " << JsonNum(r.dt_smallest)
     << ", \"dt_largest_s\": " << JsonNum(r.dt_largest) << ", \"particles\": " << r.particles
     << ", \"coils\": " << r.coils << ", \"max_penetration_mm\": " << JsonNum(r.max_penetration_mm)
     << ", \"min_hub_distance_mm\": " << JsonNum(r.min_hub_distance_mm) << ", \"min_ring_gap_mm\": "

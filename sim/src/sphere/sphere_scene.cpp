@@ -156,6 +156,7 @@ SphereScene ParseSphereScene(const std::string& text, const std::string& path,
   r.Bool("options.refactor_on_branch", &sc.refactor_on_branch);
   r.Quantity("options.step_tol", "length", &sc.step_tol, 0.0, 1e-2);
   r.Quantity("options.dt_min", "time", &sc.dt_min, 1e-8, 0.1);
+  r.Bool("options.step_abort", &sc.step_abort);
   r.Bool("options.krylov", &sc.krylov);
   r.Number("options.krylov_tol", &sc.krylov_tol, 1e-12, 0.5);
   r.Integer("options.krylov_refactor", &sc.krylov_refactor, 0, 11);

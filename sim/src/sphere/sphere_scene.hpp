@@ -58,6 +58,10 @@ struct SphereScene {
   // from an explicit second-order prediction) exceeds it is redone shorter. 0: fixed dt.
   double step_tol = 0.0;
   double dt_min = 1e-5;  // options.dt_min (s): the shortest adaptive step
+  // options.step_abort: Newton gives up on an adaptive step as soon as its iterate lies farther
+  // from the prediction than step_tol plus the correction just made (the step would be refused
+  // after converging); false: every step is solved to the end first.
+  bool step_abort = true;
   // options.krylov: Newton directions by GMRES on the exact Jacobian-vector product (finite
   // differences of the residual), preconditioned by the LDL^T factor, which may then be stale.
   bool krylov = false;

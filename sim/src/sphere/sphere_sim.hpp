@@ -37,6 +37,7 @@ struct SphereResult {
   long steps = 0, newton_iters = 0, factorizations = 0, force_evals = 0, step_splits = 0,
        newton_fail = 0;
   long step_rejects = 0;  // adaptive steps (options.step_tol) redone shorter
+  long step_aborts = 0;   // of those, refused before Newton converged (too far already)
   long krylov_iters = 0;  // GMRES iterations (options.krylov), each one residual evaluation
   double dt_smallest = 0, dt_largest = 0;  // s, the shortest and longest step taken
   int particles = 0, coils = 0, segments = 0;
@@ -111,6 +112,10 @@ class SphereSimulator {
   bool precond_stale_ = false;  // GMRES needed many iterations: refactorise at the next one
   Vec acc_, qpred_;             // acceleration of the last accepted step, for the predictor
   bool have_acc_ = false;
+  // Early rejection in adaptive stepping: with abort_tol_ > 0, Newton gives up on a step whose
+  // iterate already lies farther than abort_tol_ plus its last correction from qpred_, and
+  // leaves that distance in abort_e_ (0: not given up).
+  double abort_tol_ = 0, abort_e_ = 0;
   double h_next_ = 0;     // the adaptive controller's next step length
   long floor_steps_ = 0;  // adaptive steps accepted at dt_min above step_tol
   double last_correction_ = 0, worst_correction_ = 0;
