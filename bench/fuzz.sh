@@ -6,6 +6,9 @@
 #   FUZZ_EXAMPLES=N  examples of the hypothesis test (default: the --runs count, capped 200000)
 #   FUZZ_MAX_SECONDS=S  with --runs: stop a target after S seconds even if N is not reached
 #   FUZZ_ACCUMULATE=1   add this run's figures to the target's previous ones (see below)
+#   FUZZ_INSTANCE=K  a second (third...) process on the same target and corpus at the same
+#                    time, e.g. one per core: its own log (out/fuzz/<target>-K.log) and crash
+#                    files (prefix iK-); with FUZZ_ACCUMULATE each adds its own figures
 # The grown corpus is kept in out/fuzz/corpus/<target> (seeded from fuzz/corpus/<target>),
 # crashing inputs land in out/fuzz/artifacts/<target>/: see docs/fuzzing.md to turn one into
 # a regression test.
@@ -39,6 +42,9 @@ if [ -z "${FUZZ_ACCUMULATE:-}" ]; then
   for t in "${targets[@]}"; do rm -f "$RES/$t.json"; done
 fi
 accumulate() { # accumulate FILE JSON-LINE: write the line, added to FILE's figures if kept
+  # (under a lock: instances of one target may finish at the same moment)
+  exec 9>"$1.lock"
+  flock 9
   if [ -n "${FUZZ_ACCUMULATE:-}" ] && [ -f "$1" ]; then
     .venv/bin/python - "$1" "$2" <<'PY'
 import json, sys
@@ -50,11 +56,13 @@ PY
   else
     echo "$2" >"$1"
   fi
+  flock -u 9
 }
 
 run_libfuzzer() { # run_libfuzzer TARGET: one fuzzer, its figures into $RES/TARGET.json
-  local t=$1 work=out/fuzz/corpus/$1 art=out/fuzz/artifacts/$1 log=out/fuzz/$1.log
-  local limit dict=() t0 t1 execs crashes corpus
+  local inst=${FUZZ_INSTANCE:-}
+  local t=$1 work=out/fuzz/corpus/$1 art=out/fuzz/artifacts/$1 log=out/fuzz/$1${inst:+-$inst}.log
+  local pfx=${inst:+i$inst-} limit dict=() t0 t1 execs crashes corpus
   mkdir -p "$work" "$art"
   cp -n fuzz/corpus/"$t"/* "$work"/ 2>/dev/null || true
   [ -f fuzz/dict/"$t".dict ] && dict=(-dict=fuzz/dict/"$t".dict)
@@ -63,17 +71,17 @@ run_libfuzzer() { # run_libfuzzer TARGET: one fuzzer, its figures into $RES/TARG
   local before
   # Crashes only: libFuzzer also writes slow-unit-* files (a unit slower than 10 s of wall time,
   # which on a loaded machine says more about the machine than about the input).
-  before=$(find "$art" -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' \
-    -o -name 'oom-*' \) | wc -l)
+  before=$(find "$art" -type f \( -name "${pfx}crash-*" -o -name "${pfx}leak-*" \
+    -o -name "${pfx}timeout-*" -o -name "${pfx}oom-*" \) | wc -l)
   t0=$(date +%s.%N)
   # -timeout: a unit slower than 60 s is reported (the targets bound their own work, see
   # fuzz_common.h); libFuzzer stops at the first crash, which is then counted below.
   nice -n 10 "$BIN/fuzz_$t" "${limit[@]}" "${dict[@]}" -max_len="${MAXLEN[$t]}" -timeout=60 \
-    -print_final_stats=1 -artifact_prefix="$art/" "$work" >"$log" 2>&1 || true
+    -print_final_stats=1 -artifact_prefix="$art/$pfx" "$work" >"$log" 2>&1 || true
   t1=$(date +%s.%N)
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
-  crashes=$(($(find "$art" -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' \
-    -o -name 'oom-*' \) | wc -l) - before))
+  crashes=$(($(find "$art" -type f \( -name "${pfx}crash-*" -o -name "${pfx}leak-*" \
+    -o -name "${pfx}timeout-*" -o -name "${pfx}oom-*" \) | wc -l) - before))
   corpus=$(find "$work" -type f | wc -l)
   accumulate "$RES/$t.json" "$(printf '{"name": "%s", "execs": %s, "crashes": %s, "seconds": %.1f, "corpus": %s}' \
     "$t" "${execs:-0}" "$crashes" "$(awk "BEGIN {print $t1 - $t0}")" "$corpus")"
