@@ -89,7 +89,7 @@ void BlockLdl<B>::Analyze(const Csc& a) {
         rpos_[t++] = lp_[i] + lnz_[i]++;
       }
     rp_[k + 1] = t;
-    // Columns ascending; a column's slot grows with the column, so sort the pairs by it.
+    // Columns ascending, the column sweep's order (the etree walk meets them in another).
     std::vector<std::pair<int, int>> row;
     for (int u = rp_[k]; u < t; ++u) row.emplace_back(rcol_[u], rpos_[u]);
     std::sort(row.begin(), row.end());
