@@ -5,7 +5,6 @@
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCore>
 #include <algorithm>
-#include <utility>
 #include <stdexcept>
 #include <string>
 
@@ -52,11 +51,14 @@ void BlockLdl<B>::Analyze(const Csc& a) {
   pinv_.assign(nb, 0);
   for (int k = 0; k < nb; ++k) pinv_[perm_[k]] = k;
 
-  // Elimination tree and block column counts of L (Davis' LDL symbolic step on blocks).
+  // Elimination tree and block column counts of L (Davis' LDL symbolic step on blocks). The
+  // walk for row k meets exactly the columns of L's row k: they are kept too, for the solve.
   lp_.assign(nb + 1, 0);
   parent_.assign(nb, -1);
   lnz_.assign(nb, 0);
   flag_.assign(nb, 0);
+  rp_.assign(nb + 1, 0);
+  rcol_.clear();
   for (int k = 0; k < nb; ++k) {
     flag_[k] = k;
     const int kk = perm_[k];
@@ -67,35 +69,20 @@ void BlockLdl<B>::Analyze(const Csc& a) {
           if (parent_[i] == -1) parent_[i] = k;
           lnz_[i]++;
           flag_[i] = k;
+          rcol_.push_back(i);
         }
       }
     }
+    rp_[k + 1] = static_cast<int>(rcol_.size());
+    // Columns ascending, the column sweep's order (the walk meets them in another).
+    std::sort(rcol_.begin() + rp_[k], rcol_.end());
   }
   for (int k = 0; k < nb; ++k) lp_[k + 1] = lp_[k] + lnz_[k];
-  // Row structure of L: the same etree walk again, now noting where Factor will put each
-  // block (row k's block in column i is that column's entry after those of the rows before k).
-  rp_.assign(nb + 1, 0);
-  rcol_.assign(lp_[nb], 0);
-  rpos_.assign(lp_[nb], 0);
+  // Where Factor puts each row's blocks: row k's block in column i comes after those of the
+  // rows before k in that column.
+  rpos_.assign(rcol_.size(), 0);
   std::fill(lnz_.begin(), lnz_.end(), 0);
-  for (int k = 0; k < nb; ++k) {
-    flag_[k] = k;
-    int t = rp_[k];
-    const int kk = perm_[k];
-    for (int p = ap_[kk]; p < ap_[kk + 1]; ++p)
-      for (int i = pinv_[ai_[p]]; i < k && flag_[i] != k; i = parent_[i]) {
-        flag_[i] = k;
-        rcol_[t] = i;
-        rpos_[t++] = lp_[i] + lnz_[i]++;
-      }
-    rp_[k + 1] = t;
-    // Columns ascending, the column sweep's order (the etree walk meets them in another).
-    std::vector<std::pair<int, int>> row;
-    for (int u = rp_[k]; u < t; ++u) row.emplace_back(rcol_[u], rpos_[u]);
-    std::sort(row.begin(), row.end());
-    for (int u = rp_[k]; u < t; ++u)
-      rcol_[u] = row[u - rp_[k]].first, rpos_[u] = row[u - rp_[k]].second;
-  }
+  for (size_t t = 0; t < rcol_.size(); ++t) rpos_[t] = lp_[rcol_[t]] + lnz_[rcol_[t]]++;
   li_.assign(lp_[nb], 0);
   lx_.assign(lp_[nb], Blk::Zero());
   dinv_.assign(nb, Blk::Zero());

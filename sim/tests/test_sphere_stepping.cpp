@@ -24,10 +24,15 @@ Outcome Bounce(const std::vector<std::string>& extra) {
       extra, 0.0, 0.08);
 }
 
+// The bounce at 0.125 ms, the fixed-step reference (0.3 um from 0.0625 ms): run once, shared.
+const Outcome& BounceReference() {
+  static const Outcome ref = Bounce({"options.dt = \"0.125 ms\""});
+  return ref;
+}
+
 void test_the_error_falls_with_the_tolerance_and_beats_fixed_steps() {
-  // Fixed steps converge here (a bounce is smooth enough): 0.125 ms is the reference (0.3 um
-  // from 0.0625 ms).
-  const Outcome ref = Bounce({"options.dt = \"0.125 ms\""});
+  // Fixed steps converge here (a bounce is smooth enough).
+  const Outcome& ref = BounceReference();
   const Outcome fixed = Bounce({"options.dt = \"1 ms\""});
   const double fixed_err = (fixed.com - ref.com).norm();
   std::printf("  fixed 1 ms     : COM error %.3g um, %ld steps\n", 1e6 * fixed_err, fixed.r.steps);
@@ -104,7 +109,7 @@ void test_giving_up_early_on_a_step_saves_newton_iterations_and_keeps_the_error(
   // is already too far from the prediction (options.step_abort). After the first early refusal
   // the runs part (the controller sizes the retry from the iterate's distance, not the converged
   // one's), so they are compared by their error against the fine reference and by their work.
-  const Outcome ref = Bounce({"options.dt = \"0.125 ms\""});
+  const Outcome& ref = BounceReference();
   const std::vector<std::string> adapt = {"options.dt = \"20 ms\"",
                                           "options.step_tol = \"100 um\""};
   std::vector<std::string> full = adapt;
