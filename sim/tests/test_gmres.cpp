@@ -5,15 +5,14 @@
 #include <cstdio>
 #include <random>
 
-#include <Eigen/Cholesky>
-#include <Eigen/LU>
-
 #include "count_allocs.hpp"
 #include "gmres.hpp"
+#include "ldl.hpp"
 
 using smatwin::Gmres;
 using smatwin::GmresResult;
 using smatwin::GmresWork;
+using smatwin::Ldl;
 
 namespace {
 
@@ -41,16 +40,47 @@ Problem Make(int n, double skew, unsigned seed) {
   return p;
 }
 
+// The sparse LDL^T of the symmetric matrix m (the twin's own factor, as in the sphere's Newton;
+// Eigen's dense LDLT or LU here took longer to compile than the whole test runs).
+struct DenseLdl {
+  smatwin::Csc a;
+  Ldl ldl;
+  explicit DenseLdl(const Eigen::MatrixXd& m) {
+    a.n = static_cast<int>(m.rows());
+    a.p.push_back(0);
+    for (int j = 0; j < a.n; ++j) {
+      for (int i = 0; i < a.n; ++i) {
+        if (m(i, j) != 0.0) {
+          a.i.push_back(i);
+          a.x.push_back(m(i, j));
+        }
+      }
+      a.p.push_back(static_cast<int>(a.i.size()));
+    }
+    ldl.Analyze(a);
+    const bool ok = ldl.Factor(a);
+    assert(ok);
+    (void)ok;
+  }
+  void Solve(const Eigen::VectorXd& in, Eigen::VectorXd& out) const {
+    out = in;
+    ldl.Solve(out.data());
+  }
+};
+
 void test_a_nonsymmetric_system_is_solved_to_the_tolerance() {
   Problem p = Make(60, 3.0, 1);
-  Eigen::LDLT<Eigen::MatrixXd> pre(p.S);
+  DenseLdl pre(p.S);
   GmresWork ws;
   ws.Resize(60, 40);
-  Eigen::VectorXd x(60);
+  Eigen::VectorXd x(60), u(60);
   for (double tol : {1e-2, 1e-6, 1e-10}) {
-    GmresResult r =
-        Gmres([&](const auto& z, Eigen::VectorXd& out) { out = p.A * z; },
-              [&](const auto& in, auto&& out) { out = pre.solve(in); }, p.b, x, tol, ws);
+    GmresResult r = Gmres([&](const auto& z, Eigen::VectorXd& out) { out = p.A * z; },
+                          [&](const auto& in, auto&& out) {
+                            pre.Solve(in, u);
+                            out = u;
+                          },
+                          p.b, x, tol, ws);
     const double true_rel = (p.b - p.A * x).norm() / p.b.norm();
     std::printf("  tol %.0e: %d iterations, reported %.2e, true %.2e\n", tol, r.iterations,
                 r.rel_residual, true_rel);
@@ -61,13 +91,17 @@ void test_a_nonsymmetric_system_is_solved_to_the_tolerance() {
 }
 
 void test_the_exact_preconditioner_converges_in_one_iteration() {
-  Problem p = Make(40, 2.0, 2);
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu(p.A);
+  Problem p = Make(40, 0.0, 2);  // symmetric (skew 0), so its LDL^T is the exact inverse
+  DenseLdl exact(p.A);
   GmresWork ws;
   ws.Resize(40, 12);
-  Eigen::VectorXd x(40);
+  Eigen::VectorXd x(40), u(40);
   GmresResult r = Gmres([&](const auto& z, Eigen::VectorXd& out) { out = p.A * z; },
-                        [&](const auto& in, auto&& out) { out = lu.solve(in); }, p.b, x, 1e-12, ws);
+                        [&](const auto& in, auto&& out) {
+                          exact.Solve(in, u);
+                          out = u;
+                        },
+                        p.b, x, 1e-12, ws);
   std::printf("  exact preconditioner: %d iteration(s), residual %.2e\n", r.iterations,
               r.rel_residual);
   assert(r.converged && r.iterations == 1);
