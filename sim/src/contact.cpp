@@ -135,10 +135,13 @@ Energy ComputeEnergy(const Model& m, const State& s) {
     double dl = (P(s.q, sp.j) - P(s.q, sp.i)).norm() - sp.rest;
     e.elastic += 0.5 * m.k_stretch * dl * dl;
   }
-  for (const Bend& b : m.bends) {
+  const bool unwrap = s.theta.size() == static_cast<int>(m.bends.size());
+  for (size_t k = 0; k < m.bends.size(); ++k) {
+    const Bend& b = m.bends[k];
     Vec2 d1 = P(s.q, b.j) - P(s.q, b.i), d2 = P(s.q, b.k) - P(s.q, b.j);
-    double th = std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2)) - b.rest;
-    e.elastic += 0.5 * m.k_bend * th * th;
+    double th = std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2));
+    if (unwrap) th = UnwrapAngle(th, s.theta[static_cast<int>(k)]);
+    e.elastic += 0.5 * m.k_bend * (th - b.rest) * (th - b.rest);
   }
   for (size_t k = 0; k < m.segs.size(); ++k) {
     const CoilSeg& sg = m.segs[k];

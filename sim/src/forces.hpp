@@ -36,6 +36,10 @@ struct ForceOut {
   // their change (without them the ring's weight and the coils' pull reach the edges only
   // through the projection, which biases the contacts by an O(h) amount).
   const Vec* tension = nullptr;
+  // Each bend's angle at the last accepted step (State::theta): a joint's atan2 angle is taken
+  // within pi of it (UnwrapAngle), so a joint folded past 180 degrees keeps resisting the fold
+  // instead of its moment flipping with atan2's wrap. Null (or another size): atan2's range.
+  const Vec* theta_ref = nullptr;
 };
 
 // Adds C to the (a,a) and (b,b) blocks and -C to (a,b) and (b,a): a pair element whose
@@ -58,6 +62,12 @@ inline void AddPairBlock(const Model& m, std::vector<double>& jac, int a, int b,
 }
 
 void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out);
+// The angle `raw` (atan2's range) moved by whole turns to within pi of `ref`; exactly `raw`
+// when it already is (so that runs whose joints never fold past 180 degrees are unchanged).
+double UnwrapAngle(double raw, double ref);
+// Each bend's turn atan2(d1 x d2, d1 . d2) at q, unwrapped against theta's previous value
+// (after every accepted step); theta of another size is set to the raw angles.
+void UpdateBendAngles(const Model& m, const Vec& q, Vec& theta);
 void CoilForces(const Model& m, const Vec& q, const Vec& v, const Vec& xd, const Vec& F,
                 ForceOut& out);
 void ContactForces(const Model& m, const Vec& q, const Vec& v, const std::vector<Anchor>& anchors,

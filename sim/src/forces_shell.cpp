@@ -19,6 +19,24 @@ inline Mat2 AngleHessian(const Vec2& d) {
 }
 }  // namespace
 
+double UnwrapAngle(double raw, double ref) {
+  const double d = raw - ref;
+  if (std::fabs(d) <= M_PI) return raw;
+  return raw - 2.0 * M_PI * std::round(d / (2.0 * M_PI));
+}
+
+void UpdateBendAngles(const Model& m, const Vec& q, Vec& theta) {
+  const int nb = static_cast<int>(m.bends.size());
+  const bool fresh = theta.size() != nb;
+  if (fresh) theta.resize(nb);
+  for (int k = 0; k < nb; ++k) {
+    const Bend& b = m.bends[static_cast<size_t>(k)];
+    const Vec2 d1 = P(q, b.j) - P(q, b.i), d2 = P(q, b.k) - P(q, b.j);
+    const double raw = std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2));
+    theta[k] = fresh ? raw : UnwrapAngle(raw, theta[k]);
+  }
+}
+
 void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out) {
   Vec& f = *out.f;
   const double h = out.h;
@@ -46,10 +64,15 @@ void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out) {
     }
   }
   if (m.k_bend == 0.0 && m.b_bend == 0.0) return;
-  for (const Bend& b : m.bends) {
+  const Vec* ref = out.theta_ref && out.theta_ref->size() == static_cast<int>(m.bends.size())
+                       ? out.theta_ref
+                       : nullptr;
+  for (size_t bi = 0; bi < m.bends.size(); ++bi) {
+    const Bend& b = m.bends[bi];
     Vec2 d1 = P(q, b.j) - P(q, b.i), d2 = P(q, b.k) - P(q, b.j);
     double cr = d1.x() * d2.y() - d1.y() * d2.x();
     double theta = std::atan2(cr, d1.dot(d2));
+    if (ref) theta = UnwrapAngle(theta, (*ref)[static_cast<int>(bi)]);
     Vec2 gi = Perp(d1) / d1.squaredNorm();  // d(theta)/d(x_i)
     Vec2 gk = Perp(d2) / d2.squaredNorm();  // d(theta)/d(x_k)
     Vec2 gj = -gi - gk;

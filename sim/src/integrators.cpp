@@ -20,6 +20,7 @@ void Simulator::StepSymplectic(State& s, double h) {
   out.xd_rate = &ws_.xd_rate;
   out.drag = drag_;
   out.tension = &ws_.tension;
+  out.theta_ref = &s.theta;
   ComputeForces(m, s.q, s.v, s.xd, ws_.F, s.anchors, out);
   s.v += h * ws_.f.cwiseProduct(m.inv_mass);
   s.q += h * s.v;
@@ -51,6 +52,7 @@ void Simulator::StepRk4(State& s, double h) {
   out.xd_rate = &ws_.xd_rate;
   out.drag = drag_;
   out.tension = &ws_.tension;
+  out.theta_ref = &s.theta;
   auto eval = [&](const Vec& q, const Vec& v, const Vec& xd, double tau, Vec& kq, Vec& kv,
                   Vec& kx) {
     ForceAt(tau, ws_.F);
@@ -91,6 +93,7 @@ bool Simulator::StepImplicit(State& s, double h, RunResult& res) {
   out.implicit = true;
   out.drag = drag_;
   out.tension = &ws_.tension;
+  out.theta_ref = &s.theta;
   out.seg_mode = &ws_.seg_mode;
   out.stick_mode = &ws_.stick_mode;
   // Residual r(v) = M (v - v_n) - h f(q_n + h v, v); with `jac` also its Jacobian (into jx).
@@ -273,6 +276,7 @@ bool Simulator::StepImplicitSplit(State& s, double h, RunResult& res, int depth)
     if (m.cp.stop_hi && s.xd[k] > m.segs[g].xd0) s.xd[k] = m.segs[g].xd0;
   }
   UpdateAnchors(m, s.q, s.v, s.anchors);
+  UpdateBendAngles(m, s.q, s.theta);
   tau_ = tau0 + 0.5 * h;
   ok = StepImplicitSplit(s, 0.5 * h, res, depth + 1) && ok;
   tau_ = tau0;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "forces.hpp"
+
 namespace smatwin {
 
 void Terrain::Build(const TerrainDef& def) {
@@ -221,6 +223,7 @@ State InitialState(const Model& m) {
   s.force = Vec::Zero(static_cast<int>(m.coils.size()));
   s.anchors.assign(m.n_shell, Anchor());
   for (int p = 0; p < m.n_shell; ++p) s.anchors[p].a = P2(m.q0, p);
+  UpdateBendAngles(m, s.q, s.theta);
   return s;
 }
 

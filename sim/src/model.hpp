@@ -101,6 +101,7 @@ struct State {
   Vec xd;                       // per coil segment: series dashpot length
   Vec force;                    // per coil: active force F at time t
   std::vector<Anchor> anchors;  // per shell particle
+  Vec theta;                    // per bend: its turn, continuous across atan2's wrap (rad)
 };
 
 // Build the static model. `driven` lists, per table channel, whether the pattern to be

@@ -206,6 +206,7 @@ bool Simulator::Advance(double dur, const std::array<double, SMA_MAX_CHANNELS>& 
       if (m.cp.stop_hi && s.xd[g] > m.segs[g].xd0) s.xd[g] = m.segs[g].xd0;
     }
     UpdateAnchors(m, s.q, s.v, s.anchors);
+    UpdateBendAngles(m, s.q, s.theta);
     // Trouble checks: NaN, runaway speed (blow-up), penetration beyond the bound.
     if (!s.q.allFinite() || !s.v.allFinite()) {
       res.valid = false;

@@ -154,6 +154,64 @@ void test_implicit_jacobian_matches_finite_differences() {
   assert(rel < 0.05);
 }
 
+// A joint folded through 180 degrees of turn: atan2's angle jumps from +pi to -pi there, and
+// on that range the joint's moment would flip from opposing the fold to feeding it. With the
+// angle tracked from the last step (State::theta, UpdateBendAngles) the moment keeps opposing
+// the fold and the bending energy rises continuously.
+void test_a_joint_folded_past_180_degrees_keeps_resisting() {
+  assert(UnwrapAngle(1.0, 0.5) == 1.0);                    // within pi: exactly atan2's value
+  assert(UnwrapAngle(-M_PI + 1e-3, M_PI - 1e-3) > M_PI);   // passed +pi
+  assert(UnwrapAngle(M_PI - 1e-3, -M_PI + 1e-3) < -M_PI);  // passed -pi
+  SceneDef sc = BaseScene();
+  sc.shell.k_stretch = 0;
+  sc.shell.b_stretch = 0;
+  sc.shell.b_bend = 0;
+  Model full = Compile(sc);
+  State s = InitialState(full);
+  assert(s.theta.size() == static_cast<int>(full.bends.size()));
+  // One joint alone (its neighbours' turns change too as k swings): the ring's bend 5, no coils.
+  Model m = full;
+  m.bends = {full.bends[5]};
+  m.segs.clear();
+  s.theta = s.theta.segment<1>(5).eval();
+  const int bi = 0;
+  const Bend& b = m.bends[bi];
+  const Vec2 xi = P(s.q, b.i), xj = P(s.q, b.j), l2 = P(s.q, b.k) - xj;
+  const Vec2 d1 = (xj - xi).normalized(), n(-d1.y(), d1.x());  // turning toward n: theta up
+  Vec v = Vec::Zero(s.q.size()), f = Vec::Zero(s.q.size());
+  double e_prev = -1.0;
+  int wrapped = 0;
+  for (double deg = 170.0; deg <= 190.01; deg += 1.0) {
+    const double a = deg * M_PI / 180.0;
+    s.q.segment<2>(2 * b.k) = xj + l2.norm() * (std::cos(a) * d1 + std::sin(a) * n);
+    UpdateBendAngles(m, s.q, s.theta);
+    assert(std::fabs(s.theta[bi] - a) < 1e-9);  // the turn itself, beyond pi too
+    // The moment on k along increasing theta: against the fold (theta far above its rest).
+    ForceOut out;
+    out.f = &f;
+    out.theta_ref = &s.theta;
+    f.setZero();  // ShellForces adds into f
+    ShellForces(m, s.q, v, out);
+    const Vec2 up = n * std::cos(a) - d1 * std::sin(a);  // d(x_k)/d(theta)
+    assert(f.segment<2>(2 * b.k).dot(up) < 0.0);
+    // The same on atan2's range: past pi the moment feeds the fold (what the test guards).
+    ForceOut raw;
+    raw.f = &f;
+    f.setZero();
+    ShellForces(m, s.q, v, raw);
+    if (a > M_PI) {
+      assert(f.segment<2>(2 * b.k).dot(up) > 0.0);
+      ++wrapped;
+    }
+    const double e = ComputeEnergy(m, s).elastic;
+    assert(e > e_prev);
+    if (e_prev >= 0.0) assert(e - e_prev < 0.2 * e_prev);  // continuous across pi
+    e_prev = e;
+  }
+  assert(wrapped >= 9);
+  std::printf("ok a joint folded past 180 degrees keeps resisting\n");
+}
+
 }  // namespace
 
 int main() {
@@ -161,5 +219,6 @@ int main() {
   test_bending_forces_sum_to_zero_force_and_moment();
   test_bent_ring_relaxes();
   test_implicit_jacobian_matches_finite_differences();
+  test_a_joint_folded_past_180_degrees_keeps_resisting();
   return 0;
 }

@@ -248,12 +248,6 @@ void SphereUpdateAnchors(const SphereModel& m, const Vec& q, const Vec& v,
   }
 }
 
-double UnwrapAngle(double raw, double ref) {
-  const double d = raw - ref;
-  if (std::fabs(d) <= M_PI) return raw;
-  return raw - 2.0 * M_PI * std::round(d / (2.0 * M_PI));
-}
-
 void SphereUpdateHingeAngles(const SphereModel& m, SphereState& s) {
   for (size_t i = 0; i < m.hinges.size(); ++i) {
     double th, ps;

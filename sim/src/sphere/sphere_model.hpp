@@ -145,9 +145,6 @@ SphereEnergy ComputeSphereEnergy(const SphereModel& m, const SphereState& s);
 
 // Hinge measures at joint h (tests): in-plane turn theta and out-of-plane turn psi.
 void HingeAngles(const SphereModel& m, const Vec& q, const Hinge& h, double* theta, double* psi);
-// The angle `raw` (atan2's range) moved by whole turns to within pi of `ref`; exactly `raw`
-// when it already is (so that runs whose joints never fold past 180 degrees are unchanged).
-double UnwrapAngle(double raw, double ref);
 // s.theta from s.q, each hinge unwrapped against its previous value (after every accepted step).
 void SphereUpdateHingeAngles(const SphereModel& m, SphereState& s);
 
