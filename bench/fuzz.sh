@@ -4,6 +4,8 @@
 # and writes out/reliability/fuzz.json. Usage: bench/fuzz.sh [SECONDS | --runs N] [TARGET...]
 #   FUZZ_PARALLEL=N  run N targets at once (default 1); each is one process under nice -n 10
 #   FUZZ_EXAMPLES=N  examples of the hypothesis test (default: the --runs count, capped 200000)
+#   FUZZ_SOURCE=campaign  the source target through bench/fuzz_source.py instead of pytest:
+#                    the same property, the --runs count uncapped (FUZZ_INSTANCE applies too)
 #   FUZZ_MAX_SECONDS=S  with --runs: stop a target after S seconds even if N is not reached
 #   FUZZ_ACCUMULATE=1   add this run's figures to the target's previous ones (see below)
 #   FUZZ_INSTANCE=K  a second (third...) process on the same target and corpus at the same
@@ -87,14 +89,23 @@ run_libfuzzer() { # run_libfuzzer TARGET: one fuzzer, its figures into $RES/TARG
     "$t" "${execs:-0}" "$crashes" "$(awk "BEGIN {print $t1 - $t0}")" "$corpus")"
 }
 
-run_hypothesis() { # the compiler's source parser: tests/python/test_source_fuzz.py
-  local n log=out/fuzz/source.log t0 t1 rc=0 execs
-  if [ "$mode" = runs ]; then n=$((amount < 200000 ? amount : 200000)); else n=200000; fi
-  n=${FUZZ_EXAMPLES:-$n}
+run_hypothesis() { # the compiler's source parser: tests/python/test_source_fuzz.py's property
+  # under pytest (its test engine), or with FUZZ_SOURCE=campaign through bench/fuzz_source.py
+  # (the same strategy and oracle, millions of examples in constant memory)
+  local inst=${FUZZ_INSTANCE:-} n log t0 t1 rc=0 execs secs
+  log=out/fuzz/source${inst:+-$inst}.log
   t0=$(date +%s.%N)
-  SMA_FUZZ_EXAMPLES=$n SMA_FUZZ_SECONDS=$([ "$mode" = time ] && echo "$amount" || echo 0) \
-    nice -n 10 .venv/bin/python -m pytest -q -s tests/python/test_source_fuzz.py >"$log" 2>&1 ||
-    rc=$?
+  if [ "${FUZZ_SOURCE:-pytest}" = campaign ]; then
+    if [ "$mode" = runs ]; then n=$amount secs=${FUZZ_MAX_SECONDS:-0}; else n=1000000000 secs=$amount; fi
+    nice -n 10 .venv/bin/python bench/fuzz_source.py --examples "$n" --seconds "$secs" >"$log" 2>&1 ||
+      rc=$?
+  else
+    if [ "$mode" = runs ]; then n=$((amount < 200000 ? amount : 200000)); else n=200000; fi
+    n=${FUZZ_EXAMPLES:-$n}
+    SMA_FUZZ_EXAMPLES=$n SMA_FUZZ_SECONDS=$([ "$mode" = time ] && echo "$amount" || echo 0) \
+      nice -n 10 .venv/bin/python -m pytest -q -s tests/python/test_source_fuzz.py >"$log" 2>&1 ||
+      rc=$?
+  fi
   t1=$(date +%s.%N)
   execs=$(sed -n 's/.*source fuzz: \([0-9]*\) examples.*/\1/p' "$log" | awk '{s += $1} END {print s + 0}')
   accumulate "$RES/source.json" "$(printf '{"name": "source", "execs": %s, "crashes": %s, "seconds": %.1f, "corpus": %s}' \

@@ -107,8 +107,9 @@ TOKENS = [
 
 
 @st.composite
-def mutated_source(draw):
-    text = draw(st.sampled_from(SOURCES))
+def mutated_source(draw, texts=None):
+    """One of `texts` (default: the test source and every shipped one), damaged 1-4 times."""
+    text = draw(st.sampled_from(texts or SOURCES))
     lines = text.split("\n")
     for _ in range(draw(st.integers(1, 4))):
         i = draw(st.integers(0, len(lines) - 1))
