@@ -161,6 +161,30 @@ def test_run_check_error_in_a_shift_pattern_names_the_generated_step():
             "3 coils on (X, Y, Z), robot.max_channels_on is 2",
         ),
         ('duty = "50 %" }', 'duty = "0.5 %" }', "patterns.roll.shift.duty", "less than one tick"),
+        # Values too large to count (bench/fuzz_source.py found the first: OverflowError).
+        (
+            "cooldown_ratio = 1.0",
+            "cooldown_ratio = 1e308",
+            "coil_types.T1.cooldown_ratio",
+            "out of range",
+        ),
+        ('max_on = "10 s"', 'max_on = "1e305 s"', "coil_types.T1.max_on", "out of range"),
+        (
+            'duration = "3 s"',
+            'duration = "1e20 s"',
+            "patterns.walk.steps[2].duration",
+            "out of range",
+        ),
+        ('power = "0.1 W"', 'power = "1e305 W"', "coil_types.T1.power", "out of range"),
+        ('max_rise = "80 K"', 'max_rise = "1e306 K"', "coil_types.T1.max_rise", "out of range"),
+        ('tick = "100 us"', 'tick = "1e300 s"', "robot.tick", "out of range"),
+        # ... and one that rounds to 0 per mille (was "internal: compiled table is invalid").
+        (
+            'budget_sustain = "50 %"',
+            'budget_sustain = "1e-300 %"',
+            "coil_types.T1.budget_sustain",
+            "at least 0.1 %",
+        ),
     ],
 )
 def test_compile_errors_name_the_key(old, new, key, msg):

@@ -18,6 +18,16 @@ def round_half_up(x: float) -> int:
     return math.floor(x + 0.5)
 
 
+def _count(src: Source, x: float, key: str, what: str) -> int:
+    """round_half_up(x) for a value that becomes one of the table's integers. One too large to
+    count exactly in a double (2^53), or not finite, is a SourceError at ``key`` (the range
+    checks after it then see only counts; found by bench/fuzz_source.py: cooldown_ratio =
+    1e308 overflowed to infinity and raised OverflowError)."""
+    if not math.isfinite(x) or abs(x) >= 2.0**53:
+        raise src.error(key, f"{what} is out of range (not a countable number)")
+    return round_half_up(x)
+
+
 @dataclass
 class CompileResult:
     """A compiled, validated table: ``data`` are its bytes, ``table`` its decoded form."""
@@ -36,7 +46,7 @@ class _Ticks:
 
     def __call__(self, seconds: float, key: str, what: str = "duration") -> int:
         t = seconds / self.tick
-        n = round_half_up(t)
+        n = _count(self.src, t, key, what)
         if abs(t - n) > 1e-6 * max(1.0, abs(t)):
             raise self.src.error(
                 key,
@@ -48,7 +58,7 @@ class _Ticks:
 
 def _per_mille(src: Source, frac: float, key: str, what: str) -> int:
     x = frac * 1000
-    n = round_half_up(x)
+    n = _count(src, x, key, what)
     if abs(x - n) > 1e-6:
         raise src.error(key, f"{what} {frac * 100:g} % is not a whole number of per mille")
     return n
@@ -86,25 +96,30 @@ def derive_coil_type(src: Source, name: str) -> CoilType:
             f"{format_seconds(T)}; it must be 1..65535",
         )
     rise_full_mk = spec.power * spec.r_thermal * 1000
-    gain = round_half_up(rise_full_mk * q16 / 65536)
+    gain = _count(src, rise_full_mk * q16 / 65536, k("power"), "power x r_thermal")
     if gain > 1_000_000_000:
         raise src.error(k("power"), "power x r_thermal is too large")
-    limit = round_half_up(spec.max_rise * 1000)
-    resume = round_half_up(spec.resume_rise * 1000)
+    limit = _count(src, spec.max_rise * 1000, k("max_rise"), "max_rise")
+    resume = _count(src, spec.resume_rise * 1000, k("resume_rise"), "resume_rise")
     if not 1 <= limit <= 1_000_000_000:
         raise src.error(k("max_rise"), "must be 1 mK .. 1 000 000 K")
     if resume >= limit:
         raise src.error(k("resume_rise"), "must be below max_rise")
+    max_duty_pm = _per_mille(src, spec.max_duty, k("max_duty"), "max_duty")
+    sustain_pm = _per_mille(src, spec.budget_sustain, k("budget_sustain"), "budget_sustain")
+    # The table's range is 1..1000 per mille (spec 2.2); the parser keeps both in (0, 100 %],
+    # so only a value that rounds to 0 per mille gets here.
+    for field, pm in (("max_duty", max_duty_pm), ("budget_sustain", sustain_pm)):
+        if pm < 1:
+            raise src.error(k(field), "must be at least 0.1 % (one per mille)")
     return CoilType(
         name=name,
-        max_duty_pm=_per_mille(src, spec.max_duty, k("max_duty"), "max_duty"),
+        max_duty_pm=max_duty_pm,
         cooldown_pm=cool_pm,
         max_on_ticks=max_on,
         cooldown_base_ticks=cool_base,
         budget_burst_ticks=burst,
-        budget_sustain_pm=_per_mille(
-            src, spec.budget_sustain, k("budget_sustain"), "budget_sustain"
-        ),
+        budget_sustain_pm=sustain_pm,
         heat_cool_q16=q16,
         heat_gain_mk=gain,
         heat_limit_mk=limit,
@@ -125,7 +140,7 @@ def compile_source(
     """
     robot = src.robot
     tick_us_f = robot.tick * 1e6
-    tick_us = round_half_up(tick_us_f)
+    tick_us = _count(src, tick_us_f, "robot.tick", "tick")
     if abs(tick_us_f - tick_us) > 1e-6 or not 1 <= tick_us <= 10000:
         raise src.error("robot.tick", "must be a whole number of microseconds, 1 us .. 10 ms")
     ticks = _Ticks(src)
