@@ -105,6 +105,26 @@ def test_bad_step_option_is_a_usage_error(tmp_path):
     assert r.exit_code == 2 and "has no unit" in r.output
 
 
+@pytest.mark.parametrize(
+    "args,flag",
+    [
+        (["simulate", "{p}", "--pattern", "walk", "--duration", "-5s"], "--duration"),
+        (["sweep", "{p}", "--duration", "0s"], "--duration"),
+        (["plot", "{p}", "--pattern", "walk", "-o", "{p}.png", "--duration", "5"], "--duration"),
+        (["demo", "--run-for", "-1s"], "--run-for"),
+        (["demo", "--duration", "0s"], "--duration"),
+        (["run", "walk", "-p", "posix://", "--for", "x s"], "--for"),
+        (["record", "-p", "posix://", "-o", "{p}.jsonl", "--duration", "0s"], "--duration"),
+    ],
+)
+def test_a_bad_time_option_is_a_usage_error_naming_that_option(tmp_path, args, flag):
+    p = tmp_path / "t.toml"
+    p.write_text(GOOD)
+    r = run(*[a.format(p=p) for a in args])
+    assert r.exit_code == 2 and f"Invalid value for {flag}:" in r.output, r.output
+    assert set(tmp_path.iterdir()) == {p}  # nothing written, nothing started
+
+
 def test_compile_refuses_a_binary_input(tmp_path):
     r = run("compile", VECTORS / "valid" / "minimal" / "table.bin", "-o", tmp_path / "x.bin")
     assert r.exit_code == 1 and "already a table" in r.output

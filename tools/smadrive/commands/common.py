@@ -74,15 +74,17 @@ def load_any(
     return Loaded(path, res.table, res.data, src, res)
 
 
-def parse_step(value: str | None) -> float | None:
+def parse_step(value: str | None, option: str = "--step") -> float | None:
+    """A time option's value in seconds (None stays None); a bad one is a usage error that
+    names `option`, the flag the user typed."""
     if value is None:
         return None
     try:
         s = parse_quantity(value, "time")
     except UnitError as e:
-        raise click.BadParameter(str(e), param_hint="--step") from None
+        raise click.BadParameter(str(e), param_hint=option) from None
     if s <= 0:
-        raise click.BadParameter("must be longer than 0 s", param_hint="--step")
+        raise click.BadParameter("must be longer than 0 s", param_hint=option)
     return s
 
 

@@ -70,6 +70,9 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
     from smadrive.simulate import replay, simulate
     from smadrive.table import decode
 
+    # Bad times are usage errors before anything starts (not after the board has booted).
+    seconds = parse_step(run_for, "--run-for")
+    dur = parse_step(duration, "--duration")
     if source is None:
         source = str(ROOT / "tools" / "patterns" / "circular.toml")
         try:
@@ -122,7 +125,6 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
                 f"flashed crc 0x{r.crc:08X}, {r.length} bytes in {r.seconds:.2f} s, verified by "
                 f"identify: {board.info().crc_text}"
             )
-        seconds = parse_step(run_for)
         say(f"smadrive record --run {pattern} --duration {run_for} -o {rec}")
         rr = board.record(rec, seconds, pattern=pattern)
         click.echo(
@@ -140,7 +142,6 @@ def command(source, pattern, address, run_for, duration, out_dir) -> None:
         title=f"{pattern}: schedule and the edges recorded on {info.board} ({address})",
     )
 
-    dur = parse_step(duration)
     say(f"twin: smatwin replay of the {rr.edges} recorded edges")
     rep = replay(data, pattern, rec)
     (out / f"{stem}-{pattern}-replay.json").write_text(json.dumps(rep) + "\n")

@@ -36,7 +36,7 @@ def command(file, pattern, output, step, repetitions, duration, record_file) -> 
             pattern,
             output,
             repetitions=repetitions,
-            duration=parse_step(duration) if duration else None,
+            duration=parse_step(duration, "--duration") if duration else None,
             recorded=recorded,
         )
     except KeyError as e:

@@ -31,7 +31,7 @@ def command(port, output, duration, pattern, until_end, fmt, file) -> None:
     from smadrive.commands.boardopts import load_table
     from smadrive.commands.common import parse_step
 
-    seconds = parse_step(duration) if duration else None
+    seconds = parse_step(duration, "--duration") if duration else None
     if seconds is None and not until_end:
         raise click.UsageError("give --duration or --until-end")
     target = None

@@ -26,7 +26,7 @@ def command(pattern, port, for_, file) -> None:
     from smadrive.commands.boardopts import load_table
     from smadrive.commands.common import parse_step
 
-    duration = parse_step(for_) if for_ else None
+    duration = parse_step(for_, "--for") if for_ else None
     target: str | int = int(pattern) if pattern.isdigit() else pattern
     with api.connect(port) as board:
         if file:

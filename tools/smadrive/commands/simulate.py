@@ -48,7 +48,7 @@ def command(file, pattern, step, duration, scene, as_json, plot, out_dir, ensemb
     from smadrive.simulate import simulate
 
     step_s = parse_step(step)
-    dur = parse_step(duration)
+    dur = parse_step(duration, "--duration")
     if ensemble and plot:
         raise click.UsageError("--plot draws one run: drop --ensemble or --plot")
     res = simulate(

@@ -73,7 +73,7 @@ def command(
     grid = _steps(steps)
     if not pats or not grid:
         raise SmadriveError("sweep: empty grid", "give --patterns and --steps")
-    dur = parse_step(duration)
+    dur = parse_step(duration, "--duration")
     bar = tqdm(total=len(pats) * len(grid), desc="sweep", unit="run", disable=not progress)
 
     def tick(cell):
