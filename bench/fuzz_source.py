@@ -15,6 +15,7 @@ import argparse
 import hashlib
 import os
 import random
+import signal
 import sys
 import time
 import traceback
@@ -44,9 +45,27 @@ def campaign_case(text):
 def run(examples: int, seconds: float, seed: int) -> int:
     rng = random.Random(seed)
     one = campaign_case.hypothesis.fuzz_one_input
-    t0 = last = time.monotonic()
+    t0 = time.monotonic()
     limit = f", at most {seconds:g} s" if seconds else ""
     print(f"source fuzz campaign: seed {seed}, up to {examples} examples{limit}")
+    # SIGINT or SIGTERM ends the run with its report (bench/fuzz.sh starts it in the
+    # background, where SIGINT is ignored unless set again; docs/fuzzing.md: stop with SIGINT).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        return _loop(rng, one, examples, seconds, t0)
+    except KeyboardInterrupt:
+        c = fuzz.counts
+        c["examples"] = (
+            c["compiled"] + c["refused"]
+        )  # the interrupted example did not finish
+        print("source fuzz: stopped by a signal")
+        report()
+        return 0
+
+
+def _loop(rng: random.Random, one, examples: int, seconds: float, t0: float) -> int:
+    last = t0
     while fuzz.counts["examples"] < examples:
         now = time.monotonic()
         if seconds and now - t0 >= seconds:
