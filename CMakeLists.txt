@@ -28,10 +28,11 @@ if(SMA_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize=null,alignment>)
   # ASan's use-after-scope check poisons and unpoisons every local at each scope's entry and exit;
   # Eigen's small fixed-size temporaries are locals by the thousand per force evaluation, so in
-  # the twin it cost more than all the other checks together (measured: sim_test_sphere_stability
-  # 50.5 s with it, 19.5 s without; sim_test_coil 23.3 s and 7.7 s). What it alone finds, a
-  # pointer to a local kept past the local's block, is left to the C code (firmware, where a
-  # dangling stack pointer is likelier) which keeps the check; stack redzones (overflows) stay.
+  # the twin it cost more than all the other checks together (measured, one build per variant:
+  # sim_test_sphere_stability 49.6-54.7 s with it whatever else was changed, -O1, no Eigen
+  # asserts or no UBSan; 19.5 s without it; sim_test_coil 22.7-23.6 s and 7.7 s). What it alone
+  # finds, a pointer to a local kept past the local's block, is left to the C code (firmware,
+  # where a dangling stack pointer is likelier) which keeps the check; stack redzones stay.
   add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize-address-use-after-scope>)
   add_link_options(-fsanitize=address,undefined)
 endif()
