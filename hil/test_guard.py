@@ -214,12 +214,23 @@ def test_a_coil_kept_on_across_a_pattern_replacement_faults_on_time(target):
             if st["step"] == 0 and st["period"] % (length + 1) > 150:
                 break
         link.run("B")
+
         # Until the fault, or until B has run to its end: the reference needs the whole
         # stretch (on a loaded host a fault may come after a status poll that looked done).
+        # B repeats forever: when RUN B landed after A's on-run ended (a slow host) no fault
+        # comes and B never goes idle, so its coil's first fall after B's start also ends the
+        # wait (no fault can follow it: the retry below then tries again).
+        def b_fell(evs):
+            starts = su.run_started(evs)
+            return len(starts) > 1 and any(
+                t > starts[-1].tick and c == 0 and v == 0 for t, c, v in su.edges(evs)
+            )
+
         evs = su.wait_for(
             link,
             lambda evs: (
                 su.kind(evs, pr.EV_FAULT)
+                or b_fell(evs)
                 or len(su.run_started(evs)) > 1
                 and link.status()["state"] == "idle"
             ),
