@@ -187,7 +187,7 @@ def run_check_reference(table: Table, p: int, max_periods: int = CHECK_MAX_PERIO
 
 
 # Cached: a table's channels share coil types and duties, so one compile asks the same
-# questions many times (the sphere source: 342 distinct calls of 6820; compile 60 -> 12 ms
+# questions many times (the sphere source: 162 distinct calls of 634; compile 60 -> 12 ms
 # cold). The function is pure over ints, so a hit returns exactly what the loop would.
 @functools.lru_cache(maxsize=1 << 14)
 def heat_iterate(h: int, q: int, g: int, limit: int, n: int) -> tuple[int, int]:
