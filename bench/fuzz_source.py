@@ -56,9 +56,8 @@ def run(examples: int, seconds: float, seed: int) -> int:
         return _loop(rng, one, examples, seconds, t0)
     except KeyboardInterrupt:
         c = fuzz.counts
-        c["examples"] = (
-            c["compiled"] + c["refused"]
-        )  # the interrupted example did not finish
+        # The interrupted example did not finish: count only those with an outcome.
+        c["examples"] = c["compiled"] + c["refused"]
         print("source fuzz: stopped by a signal")
         report()
         return 0

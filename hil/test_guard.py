@@ -219,11 +219,18 @@ def test_a_coil_kept_on_across_a_pattern_replacement_faults_on_time(target):
         # stretch (on a loaded host a fault may come after a status poll that looked done).
         # B repeats forever: when RUN B landed after A's on-run ended (a slow host) no fault
         # comes and B never goes idle, so its coil's first fall after B's start also ends the
-        # wait (no fault can follow it: the retry below then tries again).
+        # wait (no fault can follow it: the retry below then tries again). A fall that is the
+        # fault's own shutdown can arrive a telemetry frame before EV_FAULT (the edge is
+        # pushed first): the board's state, read after the fall was seen, tells the two apart.
         def b_fell(evs):
             starts = su.run_started(evs)
-            return len(starts) > 1 and any(
-                t > starts[-1].tick and c == 0 and v == 0 for t, c, v in su.edges(evs)
+            return (
+                len(starts) > 1
+                and any(
+                    t > starts[-1].tick and c == 0 and v == 0
+                    for t, c, v in su.edges(evs)
+                )
+                and link.status()["state"] != "fault"
             )
 
         evs = su.wait_for(

@@ -139,7 +139,7 @@ Energy ComputeEnergy(const Model& m, const State& s) {
   for (size_t k = 0; k < m.bends.size(); ++k) {
     const Bend& b = m.bends[k];
     Vec2 d1 = P(s.q, b.j) - P(s.q, b.i), d2 = P(s.q, b.k) - P(s.q, b.j);
-    double th = std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2));
+    double th = BendTurn(d1, d2);
     if (unwrap) th = UnwrapAngle(th, s.theta[static_cast<int>(k)]);
     e.elastic += 0.5 * m.k_bend * (th - b.rest) * (th - b.rest);
   }

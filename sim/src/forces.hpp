@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -137,5 +138,10 @@ struct Energy {
 Energy ComputeEnergy(const Model& m, const State& s);
 
 inline Vec2 P(const Vec& q, int i) { return Vec2(q[2 * i], q[2 * i + 1]); }
+// A bend's turn in atan2's range: the angle from d1 = x_j - x_i to d2 = x_k - x_j (rad). The
+// one formula of the forces, the energy and State::theta, so the three cannot drift apart.
+inline double BendTurn(const Vec2& d1, const Vec2& d2) {
+  return std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2));
+}
 
 }  // namespace smatwin

@@ -32,7 +32,7 @@ void UpdateBendAngles(const Model& m, const Vec& q, Vec& theta) {
   for (int k = 0; k < nb; ++k) {
     const Bend& b = m.bends[static_cast<size_t>(k)];
     const Vec2 d1 = P(q, b.j) - P(q, b.i), d2 = P(q, b.k) - P(q, b.j);
-    const double raw = std::atan2(d1.x() * d2.y() - d1.y() * d2.x(), d1.dot(d2));
+    const double raw = BendTurn(d1, d2);
     theta[k] = fresh ? raw : UnwrapAngle(raw, theta[k]);
   }
 }
@@ -70,8 +70,7 @@ void ShellForces(const Model& m, const Vec& q, const Vec& v, ForceOut& out) {
   for (size_t bi = 0; bi < m.bends.size(); ++bi) {
     const Bend& b = m.bends[bi];
     Vec2 d1 = P(q, b.j) - P(q, b.i), d2 = P(q, b.k) - P(q, b.j);
-    double cr = d1.x() * d2.y() - d1.y() * d2.x();
-    double theta = std::atan2(cr, d1.dot(d2));
+    double theta = BendTurn(d1, d2);
     if (ref) theta = UnwrapAngle(theta, (*ref)[static_cast<int>(bi)]);
     Vec2 gi = Perp(d1) / d1.squaredNorm();  // d(theta)/d(x_i)
     Vec2 gk = Perp(d2) / d2.squaredNorm();  // d(theta)/d(x_k)
